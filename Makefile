@@ -16,7 +16,7 @@ $(STAMP): requirements.txt pyproject.toml
 venv: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/python -m hhel_bringup --scenario paper --stack smes-ablf --out runs/paper
+	$(BIN)/python -m hhel_bringup.compare --scenario paper --stacks smes-ablf dac --out runs/paper --force
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from hhel_ablf.creep_model import measured_creep_speed
 from hhel_bringup.stacks import build_controller
-from hhel_msgs_py import contract
+from hhel_msgs_py import cdr, contract
 from hhel_msgs_py.node import CommandNode
 
 INPUTS = (contract.MOTOR_STATE, contract.VELOCITY, contract.ACCELERATION, contract.MU_HAT, contract.CREEP_REF)
@@ -21,15 +21,15 @@ class ControllerNode(CommandNode):
         self.speed_per_motor_speed = scenario.locomotive.speed_per_motor_speed
         self.start_commanding(INPUTS)
 
-    def torque(self, messages: dict) -> float:
+    def torque(self, messages: dict[str, bytes]) -> float:
         """All inputs of step k -> T_m* [N m] of step k."""
-        motor_speed, _ = contract.read_motor_state(messages[contract.MOTOR_STATE])
-        vehicle_speed = messages[contract.VELOCITY].twist.linear.x
-        load_torque_hat = contract.read_vector(messages[contract.MU_HAT])[1]
-        creep_ref, creep_ref_rate = contract.read_vector(messages[contract.CREEP_REF])
+        motor_speed, _ = cdr.read_motor_state(messages[contract.MOTOR_STATE])
+        vehicle_speed, _ = cdr.read_vector(messages[contract.VELOCITY])
+        load_torque_hat = cdr.read_vector(messages[contract.MU_HAT])[1]
+        creep_ref, creep_ref_rate = cdr.read_vector(messages[contract.CREEP_REF])
         command = self.core.step(
             measured_creep_speed(motor_speed, vehicle_speed, self.speed_per_motor_speed),
-            messages[contract.ACCELERATION].accel.linear.x,
+            cdr.read_vector(messages[contract.ACCELERATION])[0],
             load_torque_hat,
             creep_ref,
             creep_ref_rate,

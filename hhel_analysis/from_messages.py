@@ -13,9 +13,20 @@ from hhel_bringup.scenario import Scenario
 from hhel_msgs_py import contract
 
 
-def by_step(messages: list, control_rate: float) -> dict[int, object]:
-    """Messages of one topic keyed by the step of their stamp."""
-    return {contract.step_of(m, control_rate): m for m in messages}
+def record_topics(axles: int) -> list[str]:
+    """The topics a RunRecord is made of (and the scenario's), for a run of `axles` axles."""
+    per_axle = (contract.MOTOR_STATE, contract.TRUTH, contract.MU_HAT, contract.CREEP_REF, contract.TORQUE_CMD)
+    shared = [contract.SCENARIO, contract.ODOMETRY, contract.VELOCITY]
+    return shared + [contract.axle_topic(a, t) for a in range(1, axles + 1) for t in per_axle]
+
+
+def by_step(topic: str, messages: list, control_rate: float) -> dict[int, object]:
+    """Messages of one topic keyed by the step of their stamp; ValueError if two share a step
+    (one publisher per topic publishes once per step)."""
+    keyed = {contract.step_of(m, control_rate): m for m in messages}
+    if len(keyed) != len(messages):
+        raise ValueError(f"{topic}: {len(messages) - len(keyed)} messages repeat the stamp of another")
+    return keyed
 
 
 def record_from_messages(messages: dict[str, list], scenario: Scenario) -> RunRecord:
@@ -23,7 +34,7 @@ def record_from_messages(messages: dict[str, list], scenario: Scenario) -> RunRe
     rate = scenario.control_rate
     axles = scenario.locomotive.axle_count
     speed_ratio = scenario.locomotive.speed_per_motor_speed
-    get = {topic: by_step(found, rate) for topic, found in messages.items() if topic not in contract.LATCHED_TOPICS}
+    get = {topic: by_step(topic, found, rate) for topic, found in messages.items() if topic not in contract.LATCHED_TOPICS}
     empty: dict = {}
     truth = [get.get(contract.axle_topic(a, contract.TRUTH), empty) for a in range(1, axles + 1)]
     steps = min(scenario.step_count, min(len(t) for t in truth))

@@ -136,7 +136,8 @@ def run_description(label: str, record: RunRecord, metrics: dict) -> str:
     step = record.time[1] - record.time[0]
     duration = record.time[-1] - record.time[0] + step
     surfaces = " → ".join(f"{name} {start:g}-{end:g} s" for start, end, name, _, _ in time_segments(record, None))
-    error = f"; stopped on error: {config['error']}" if config.get("error") else ""
+    outcome = config.get("outcome", "finished")
+    error = f"; stopped: {outcome}" if outcome != "finished" else ""
     return f"- **{label}**: {how}{duration:g} s simulated, {record.axle_count} axles, surfaces {surfaces}{error}"
 
 

@@ -2,10 +2,14 @@
 
 Modes:
 - composed: every node in this process on one EventsExecutor (as a component container would);
-- processes: one OS process per node (`python -m hhel_plant ...`, as `ros2 launch` would);
-  the recorder runs in this process.
-Every run reserves its own ROS_DOMAIN_ID (hhel_bringup.isolation) with localhost-only
-discovery. SIGINT / SIGTERM stop the graph cleanly; the record holds what arrived until then.
+- processes: one OS process per node (`python -m hhel_plant ...`, as `ros2 launch` would).
+The recorder (hhel_bringup.recorder) is one of the nodes unless recording is turned off; a
+monitor node in this process follows /hhel/status and /clock. Every run reserves its own
+ROS_DOMAIN_ID (hhel_bringup.isolation) with localhost-only discovery.
+
+The end, whatever ended the run (last step, error, SIGINT / SIGTERM, a dead node): every node
+but the recorder stops and publishes what it published on /hhel/published; the recorder
+writes until every reported message is in the bag (or its drain timeout), then closes the bag.
 """
 
 from __future__ import annotations
@@ -25,9 +29,12 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from hhel_ablf.node import ControllerNode
-from hhel_analysis.from_messages import record_from_messages
-from hhel_analysis.record import RunRecord
-from hhel_bringup.isolation import apply_isolation, isolated_environment, reserve_domain_id
+from hhel_bringup.isolation import (
+    apply_isolation,
+    isolated_environment,
+    reserve_domain_id,
+)
+from hhel_bringup.monitor import MonitorNode
 from hhel_bringup.recorder import RecorderNode
 from hhel_bringup.scenario import Scenario
 from hhel_dac.node import DACNode
@@ -42,6 +49,7 @@ NODES = {
     "seeker": ("hhel_smes", SeekerNode),
     "controller": ("hhel_ablf", ControllerNode),
     "dac": ("hhel_dac", DACNode),
+    "recorder": ("hhel_bringup.recorder", RecorderNode),
 }
 """Node name -> (package run with `python -m`, node class)."""
 
@@ -68,19 +76,23 @@ class NodeSpec:
 
 @dataclass
 class GraphResult:
-    """What a graph run left: the record, why it ended, and the exit code to report."""
+    """What a graph run left: its bag (None if not recorded), why it ended, the exit code."""
 
-    record: RunRecord
+    bag: Path | None
     error: str | None
     exit_code: int
     domain_id: int
 
 
-def graph_specs(scenario: Scenario, stack: str, observer: str, axles: tuple[int, ...]) -> list[NodeSpec]:
-    """The plant and every axle's nodes, with their parameters."""
-    common = ("-p", f"scenario:={scenario.source}", "-p", f"stack:={stack}", "-p", "record:=true")
+def graph_specs(scenario: Scenario, stack: str, observer: str, axles: tuple[int, ...], mode: str,
+                bag: Path | None) -> list[NodeSpec]:
+    """The plant, every axle's nodes and (with a `bag` path) the recorder, with their parameters."""
+    common = ("-p", f"scenario:={scenario.source}", "-p", f"stack:={stack}", "-p", f"record:={bag is not None}".lower())
     axle_list = "[" + ",".join(str(a) for a in axles) + "]"
     specs = [NodeSpec("plant", "/", common + ("-p", f"axles:={axle_list}"))]
+    if bag is not None:
+        specs.append(NodeSpec("recorder", "/", common + (
+            "-p", f"axles:={axle_list}", "-p", f"bag:={bag}", "-p", f"observer:={observer}", "-p", f"mode:={mode}")))
     kinds = {"observer": observer, "controller": stack.split("-")[-1]}
     for axle in axles:
         namespace = contract.axle_namespace(axle)
@@ -88,12 +100,6 @@ def graph_specs(scenario: Scenario, stack: str, observer: str, axles: tuple[int,
             extra = ("-p", f"kind:={kinds[name]}") if name in kinds else ()
             specs.append(NodeSpec(name, namespace, ("-r", f"__ns:={namespace}") + common + extra))
     return specs
-
-
-def recorder_args(scenario: Scenario, stack: str, axles: tuple[int, ...]) -> list[str]:
-    """--ros-args of the recorder."""
-    axle_list = "[" + ",".join(str(a) for a in axles) + "]"
-    return ["--ros-args", "-p", f"scenario:={scenario.source}", "-p", f"stack:={stack}", "-p", f"axles:={axle_list}"]
 
 
 class Interrupt:
@@ -124,13 +130,16 @@ def run_graph(
     stack: str,
     observer: str,
     mode: str,
-    log_dir: Path,
+    out_dir: Path,
     progress: Callable[[int, int, float], None] | None = None,
     wall_limit: float = 3600.0,
+    record: bool = True,
 ) -> GraphResult:
-    """Run the scenario through the ROS graph in `mode` (composed | processes)."""
+    """Run the scenario through the ROS graph in `mode` (composed | processes); the bag is
+    out_dir/bag, the nodes' logs (processes mode) out_dir/logs."""
     axles = tuple(range(1, scenario.locomotive.axle_count + 1))
-    specs = graph_specs(scenario, stack, observer, axles)
+    bag = out_dir / "bag" if record else None
+    specs = graph_specs(scenario, stack, observer, axles, mode, bag)
     reservation = reserve_domain_id()
     interrupt = Interrupt()
     children: list[subprocess.Popen] = []
@@ -138,55 +147,30 @@ def run_graph(
     nodes = []
     try:
         apply_isolation(reservation.domain_id)
-        print(f"graph: {len(specs) + 1} nodes in {mode} mode on ROS_DOMAIN_ID={reservation.domain_id} "
+        print(f"graph: {len(specs)} nodes in {mode} mode on ROS_DOMAIN_ID={reservation.domain_id} "
               f"(localhost only)", flush=True)
         rclpy.init(context=context, domain_id=reservation.domain_id, signal_handler_options=SignalHandlerOptions.NO)
         executor = EventsExecutor(context=context)
-        recorder = RecorderNode(recorder_args(scenario, stack, axles), context)
-        nodes.append(recorder)
+        monitor = MonitorNode(["--ros-args", "-p", f"scenario:={scenario.source}"], context)
+        executor.add_node(monitor)
         if mode == "composed":
-            nodes += [NODES[spec.name][1](["--ros-args", *spec.ros_args], context) for spec in specs]
+            nodes = [NODES[spec.name][1](["--ros-args", *spec.ros_args], context) for spec in specs]
+            for node in nodes:
+                executor.add_node(node)
         else:
-            log_dir.mkdir(parents=True, exist_ok=True)
+            (out_dir / "logs").mkdir(parents=True, exist_ok=True)
             environment = isolated_environment(reservation.domain_id)
             for spec in specs:
-                log = open(log_dir / f"{spec.fqn.strip('/').replace('/', '_')}.log", "w")
+                log = open(out_dir / "logs" / f"{spec.fqn.strip('/').replace('/', '_')}.log", "w")
                 children.append(subprocess.Popen(
                     spec.command(), env=environment, stdout=log, stderr=subprocess.STDOUT,
                     stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent,
                 ))
-        for node in nodes:
-            executor.add_node(node)
-        started = time.monotonic()
-        end_step = scenario.step_count
-        command_topics = [contract.axle_topic(a, contract.TORQUE_CMD) for a in axles]
-        outcome = Future()
-
-        def check() -> None:
-            """Steady-clock watch over the run: progress, end, failure, signals."""
-            state = recorder.status.get("state")
-            if progress is not None:
-                progress(recorder.count(contract.CLOCK), end_step, time.monotonic() - started)
-            dead = [(s, c.returncode) for s, c in zip(specs, children) if c.poll() is not None]
-            if interrupt.signal is not None:
-                name = signal.Signals(interrupt.signal).name
-                outcome.set_result((f"interrupted by {name}", EXIT_INTERRUPTED[interrupt.signal]))
-            elif state == "error":
-                outcome.set_result((recorder.status.get("message"), 1))
-            elif state == "finished" and all(recorder.count(t) > end_step for t in command_topics):
-                outcome.set_result((None, 0))
-            elif dead and state != "finished":
-                outcome.set_result(("; ".join(f"{s.fqn} exited with code {code}" for s, code in dead), 1))
-            elif time.monotonic() - started > wall_limit:
-                outcome.set_result((f"no end after {wall_limit} s of wall-clock time", 1))
-            if outcome.done():
-                watch.cancel()
-
-        watch = recorder.create_timer(0.2, check, clock=recorder.steady)
-        while not outcome.done():  # rclpy 7.1's EventsExecutor never returns without a timeout
-            executor.spin_until_future_complete(outcome, timeout_sec=0.5)
-        error, exit_code = outcome.result()
-        record = record_from_messages(recorder.messages(), scenario)
+        error, exit_code = watch(executor, monitor, scenario, specs, children, interrupt, progress, wall_limit)
+        if mode == "composed":
+            stop_composed(executor, nodes, error)
+        else:
+            stop_processes(executor, specs, children)
     finally:
         stop_children(children)
         for node in nodes:
@@ -194,7 +178,66 @@ def run_graph(
         rclpy.try_shutdown(context=context)
         interrupt.restore()
         reservation.release()
-    return GraphResult(record, error, exit_code, reservation.domain_id)
+    return GraphResult(bag, error, exit_code, reservation.domain_id)
+
+
+def watch(executor, monitor: MonitorNode, scenario: Scenario, specs: list[NodeSpec], children: list[subprocess.Popen],
+          interrupt: Interrupt, progress: Callable[[int, int, float], None] | None,
+          wall_limit: float) -> tuple[str | None, int]:
+    """Spin until the run ends: (error or None, exit code)."""
+    started = time.monotonic()
+    outcome = Future()
+
+    def check() -> None:
+        """Steady-clock watch over the run: progress, end, failure, signals."""
+        if outcome.done():  # an expiry queued before the timer was cancelled
+            return
+        state = monitor.state
+        if progress is not None:
+            progress(monitor.step, scenario.step_count, time.monotonic() - started)
+        dead = [(s, c.returncode) for s, c in zip(specs, children) if c.poll() is not None]
+        if interrupt.signal is not None:
+            name = signal.Signals(interrupt.signal).name
+            outcome.set_result((f"interrupted by {name}", EXIT_INTERRUPTED[interrupt.signal]))
+        elif state == "error":
+            outcome.set_result((monitor.status.get("message"), 1))
+        elif state == "finished":
+            outcome.set_result((None, 0))
+        elif dead:
+            outcome.set_result(("; ".join(f"{s.fqn} exited with code {code}" for s, code in dead), 1))
+        elif time.monotonic() - started > wall_limit:
+            outcome.set_result((f"no end after {wall_limit} s of wall-clock time", 1))
+        if outcome.done():
+            timer.cancel()
+
+    timer = monitor.create_timer(0.2, check, clock=monitor.steady)
+    while not outcome.done():  # rclpy 7.1's EventsExecutor never returns without a timeout
+        executor.spin_until_future_complete(outcome, timeout_sec=0.5)
+    return outcome.result()
+
+
+def stop_composed(executor, nodes: list, error: str | None) -> None:
+    """Every node reports what it published; the recorder drains and closes its bag."""
+    recorders = [node for node in nodes if isinstance(node, RecorderNode)]
+    others = [node for node in nodes if not isinstance(node, RecorderNode)]
+    for node in others:
+        node.report(log=False)
+    for recorder in recorders:
+        recorder.drain(executor, {node.get_fully_qualified_name() for node in others}, recorder.drain_timeout)
+        recorder.close_bag(error or "finished")
+
+
+def stop_processes(executor, specs: list[NodeSpec], children: list[subprocess.Popen], grace: float = 10.0) -> None:
+    """SIGINT every node process but the recorder's, wait for them, then the recorder's (which
+    drains and closes its bag), spinning meanwhile."""
+    for stage in ([c for s, c in zip(specs, children) if s.name != "recorder"],
+                  [c for s, c in zip(specs, children) if s.name == "recorder"]):
+        for child in stage:
+            if child.poll() is None:
+                child.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + grace
+        while any(c.poll() is None for c in stage) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
 
 
 def stop_children(children: list[subprocess.Popen], grace: float = 5.0) -> None:

@@ -1,51 +1,172 @@
-"""Recorder node: subscribes raw (serialized CDR) to every topic of the graph and keeps every message.
+"""Recorder node: every topic of the graph, raw (serialized CDR, never re-serialized), into a
+rosbag2 MCAP bag (hhel_analysis.bag), as `ros2 bag record -a -s mcap` would.
 
-It is part of the graph (contract.topology lists it as a subscriber of every per-step topic),
-so the plant takes no step before it is matched: nothing is lost from step 0 on. It also
-watches /hhel/status to tell the orchestrator when the run has finished or failed.
+    python -m hhel_bringup.recorder --ros-args -p bag:=runs/x/bag -p stack:=smes-ablf -p record:=true
+
+- The contract's topics are subscribed at construction, reliable: the recorder is part of the
+  topology (contract.topology), so the plant takes no step before it is matched and nothing is
+  lost from step 0 on. Any other topic is subscribed as it is discovered, with the publishers'
+  reliability and durability (hidden topics and `exclude`, by default /rosout and
+  /parameter_events, are not recorded).
+- Each message is logged at its sim time: the stamp of a per-step message, the latest /clock
+  for the others (contract.log_time).
+- At the end the nodes' /hhel/published reports tell what was published; the bag is closed
+  once every report is in and every reported message is written (or `drain_timeout` passed),
+  with the reports' totals, the run's configuration and its outcome in custom_data.
+- SIGINT / SIGTERM close the bag the same way: it stays readable up to that point.
 """
 
 from __future__ import annotations
 
-from collections import defaultdict
+import time
+from pathlib import Path
 
 import yaml
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from std_msgs.msg import String
 
+from hhel_analysis.bag import TYPESTORE, BagWriter, contract_qos, qos
 from hhel_msgs_py import contract
 from hhel_msgs_py.echo import message_class
-from hhel_msgs_py.node import HhelNode
+from hhel_msgs_py.node import HhelNode, node_main
+
+CONTRACT_TOPICS = (contract.SCENARIO, contract.STATUS, contract.READY, contract.PUBLISHED)
+"""Topics recorded besides the topology's per-step topics."""
+DISCOVERY_PERIOD = 0.2
+"""Wall-clock period [s] of the search for new topics."""
 
 
 class RecorderNode(HhelNode):
-    """Keeps (topic -> list of CDR bytes) in arrival order."""
+    """Streams every message it receives into the bag at parameter `bag`."""
 
     def __init__(self, cli_args: list[str] | None = None, context=None) -> None:
         super().__init__("recorder", cli_args, context)
         self.controlled = tuple(self.declare_value("axles", list(range(1, 9)), "axles with a controller"))
-        self.raw: dict[str, list[bytes]] = defaultdict(list)
-        self.status: dict = {"state": "waiting"}
-        topics = {edge.topic for edge in contract.topology(self.stack, self.controlled, True)}
-        for topic in sorted(topics) + [contract.SCENARIO]:
-            self.step_subscription(topic, lambda data, t=topic: self.raw[t].append(data), raw=True)
-        self.step_subscription(contract.STATUS, self.on_status)
+        path = self.declare_value("bag", "", "bag folder to create (must not exist)")
+        self.exclude = set(self.declare_value("exclude", ["/rosout", "/parameter_events"], "topics not recorded"))
+        self.drain_timeout = self.declare_value("drain_timeout", 5.0, "wall-clock wait for the final reports [s]")
+        self.configuration = {
+            "hhel.scenario": self.base_scenario.name,
+            "hhel.stack": self.stack,
+            "hhel.observer": self.declare_value("observer", "ntsmo", "observer of the graph (for the bag's metadata)"),
+            "hhel.mode": self.declare_value("mode", "processes", "how the graph runs (for the bag's metadata)"),
+        }
+        if not path:
+            raise ValueError("parameter bag: the bag folder to write is required")
+        self.bag = BagWriter(Path(path))
+        self.latest_clock = 0
+        self.status: dict = {"state": "waiting", "step": 0, "message": ""}
+        self.reports: dict[str, dict[str, int]] = {}
+        self.stamped = {edge.topic for edge in contract.topology(self.stack, self.controlled, True)}
+        for topic in sorted(self.stamped) + list(CONTRACT_TOPICS):
+            self.step_subscription(topic, lambda data, t=topic: self.on_message(t, data))
+        self.types = {topic: contract.message_type(topic) for topic in self.stamped | set(CONTRACT_TOPICS)}
+        self.subscribed = set(self.types)
+        self.discovery = self.create_timer(DISCOVERY_PERIOD, self.discover, clock=self.steady)
         self.announce_when_matched()
 
     def axles(self) -> tuple[int, ...]:
         """The controlled axles (for the expected matches)."""
         return self.controlled
 
-    def on_status(self, message) -> None:
-        """Latest /hhel/status of the plant."""
-        self.status = yaml.safe_load(message.data)
+    def on_message(self, topic: str, data: bytes) -> None:
+        """Write one serialized message at its sim time; follow /clock, /hhel/status and reports."""
+        if self.bag is None:
+            return
+        if topic in self.stamped:
+            log_time = contract.log_time(data)
+            if topic == contract.CLOCK:
+                self.latest_clock = log_time
+        else:
+            log_time = self.latest_clock
+        if topic not in self.bag.connections:
+            self.bag.add_topic(topic, self.types[topic], self.offered_qos(topic))
+        self.bag.write(topic, log_time, data)
+        if topic == contract.STATUS:
+            self.status = yaml.safe_load(deserialize_message(data, String).data)
+        elif topic == contract.PUBLISHED:
+            node, counts = contract.read_published(deserialize_message(data, String).data)
+            self.reports[node] = counts
 
-    def count(self, topic: str) -> int:
-        """Messages received on `topic`."""
-        return len(self.raw.get(topic, ()))
+    def offered_qos(self, topic: str) -> list:
+        """The QoS the publishers of `topic` offer: the contract's, or as discovered."""
+        if topic in self.stamped or topic in CONTRACT_TOPICS:
+            return [contract_qos(topic)]
+        return [
+            qos(info.qos_profile.reliability == ReliabilityPolicy.RELIABLE,
+                info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL, info.qos_profile.depth)
+            for info in self.get_publishers_info_by_topic(topic)
+        ]
 
-    def messages(self) -> dict[str, list]:
-        """Every recorded message, deserialized, by topic."""
-        return {
-            topic: [deserialize_message(data, message_class(contract.message_type(topic))) for data in chunks]
-            for topic, chunks in self.raw.items()
-        }
+    def discover(self) -> None:
+        """Subscribe raw to every new topic of a type rosbags knows, with QoS matching its publishers."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subscribed or topic in self.exclude or topic.startswith("/_") or len(types) != 1:
+                continue
+            if types[0] not in TYPESTORE.types:
+                self.get_logger().warn(f"not recording {topic}: type {types[0]} unknown to rosbags")
+                self.subscribed.add(topic)
+                continue
+            publishers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+            if not publishers:
+                continue
+            reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in publishers)
+            latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers)
+            profile = QoSProfile(
+                depth=contract.STEP_QOS_DEPTH,
+                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+            )
+            subscription = self.create_subscription(
+                message_class(types[0]), topic, lambda data, t=topic: self.on_message(t, data), profile, raw=True)
+            self._step_subscriptions[subscription.topic_name] = subscription
+            self.types[topic] = types[0]
+            self.subscribed.add(topic)
+
+    # the end --------------------------------------------------------------------------
+    def published_totals(self) -> dict[str, int]:
+        """Messages published per topic, summed over every report received and this node's own."""
+        totals: dict[str, int] = dict(self.published)
+        for counts in self.reports.values():
+            for topic, count in counts.items():
+                totals[topic] = totals.get(topic, 0) + count
+        return totals
+
+    def complete(self, reporters: set[str]) -> bool:
+        """Every node of `reporters` reported and every message it reported is in the bag."""
+        if not reporters <= set(self.reports):
+            return False
+        return all(self.bag.count(topic) >= count for topic, count in self.published_totals().items())
+
+    def drain(self, executor, reporters: set[str], timeout: float) -> bool:
+        """Spin `executor` until complete(reporters) or `timeout` [s] of wall-clock time; True if complete."""
+        deadline = time.monotonic() + timeout
+        while not self.complete(reporters) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        return self.complete(reporters)
+
+    def close_bag(self, outcome: str | None = None) -> None:
+        """Write custom_data (configuration, outcome, reported totals) and close the bag."""
+        if self.bag is None:
+            return
+        if outcome is None:
+            state = self.status.get("state")
+            outcome = {"finished": "finished", "error": f"error: {self.status.get('message')}"}.get(
+                state, f"stopped before the end (state {state}, step {self.status.get('step')})")
+        totals = self.published_totals()
+        self.bag.set_info({**self.configuration, "hhel.outcome": outcome, "hhel.published": yaml.safe_dump(totals)})
+        self.bag.close()
+        self.bag = None
+
+    def on_shutdown(self, executor) -> None:
+        """Own process: wait for the graph's reports, then close the bag."""
+        reporters = set(contract.graph_nodes(self.stack, self.controlled, False))
+        self.drain(executor, reporters, self.drain_timeout)
+        self.close_bag()
+
+
+main = node_main(RecorderNode)
+
+if __name__ == "__main__":
+    main()

@@ -3,7 +3,8 @@
 Per control step k: the plant is measured at t_k, each axle's stack computes its command
 from those measurements, the plant applies the commands (after the motor limits) over
 [t_k, t_{k+1}]. The ROS graph runs the same cores in the same order, so its numbers must
-equal these.
+equal these. With a `bag`, the run also writes every message the graph would publish
+(hhel_bringup.reference_bag), including those of the final state t_N and its commands.
 """
 
 from __future__ import annotations
@@ -13,10 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hhel_analysis.bag import BagWriter
 from hhel_analysis.record import RunRecord
+from hhel_bringup.reference_bag import ReferenceBag
 from hhel_bringup.scenario import Scenario
-from hhel_bringup.stacks import AxleStack
-from hhel_plant.locomotive import Locomotive
+from hhel_bringup.stacks import AxleOutput, AxleStack
+from hhel_plant.locomotive import Locomotive, Measurement
 
 
 @dataclass
@@ -43,12 +46,28 @@ def build_plant(scenario: Scenario) -> Locomotive:
     )
 
 
+def axle_outputs(axles: list[AxleStack], measurement: Measurement) -> list[AxleOutput]:
+    """Every axle's stack stepped on the measurements of t_k."""
+    return [
+        axle.step(
+            float(measurement.motor_speed[i]),
+            float(measurement.applied_torque[i]),
+            measurement.vehicle_speed,
+            measurement.vehicle_acceleration,
+        )
+        for i, axle in enumerate(axles)
+    ]
+
+
 def run_reference(
-    scenario: Scenario, stack: str, observer: str, progress: Callable[[int, int], None] | None = None
+    scenario: Scenario, stack: str, observer: str, progress: Callable[[int, int], None] | None = None,
+    bag: BagWriter | None = None,
 ) -> RunResult:
-    """Run the whole scenario in-process with `stack` and `observer` on every axle."""
+    """Run the whole scenario in-process with `stack` and `observer` on every axle (and write
+    its bag into `bag`, which is closed at the end)."""
     plant = build_plant(scenario)
     axles = [AxleStack(scenario, stack, observer) for _ in range(scenario.locomotive.axle_count)]
+    publication = ReferenceBag(bag, scenario) if bag is not None else None
     steps, count = scenario.step_count, scenario.locomotive.axle_count
     record = RunRecord.empty(steps, count)
     saturated = np.zeros(count, dtype=int)
@@ -56,15 +75,10 @@ def run_reference(
     error = None
     for k in range(steps):
         measurement, truth = plant.measure(), plant.truth()
-        outputs = [
-            axle.step(
-                float(measurement.motor_speed[i]),
-                float(measurement.applied_torque[i]),
-                measurement.vehicle_speed,
-                measurement.vehicle_acceleration,
-            )
-            for i, axle in enumerate(axles)
-        ]
+        outputs = axle_outputs(axles, measurement)
+        if publication is not None:
+            publication.plant_step(k, plant)
+            publication.axle_outputs(outputs)
         commands = np.array([o.command.torque for o in outputs])
         record.time[k] = truth.time
         record.surface[k] = truth.surface
@@ -90,8 +104,17 @@ def run_reference(
             break
         record.torque[k] = report.applied_torque
         saturated += report.saturated
+        if publication is not None:
+            publication.saturation(report.saturated)
         if progress is not None:
             progress(k + 1, steps)
+    if publication is not None:
+        if error is None:
+            publication.plant_step(steps, plant)
+            publication.axle_outputs(axle_outputs(axles, plant.measure()))
+        info = {"hhel.scenario": scenario.name, "hhel.stack": stack, "hhel.observer": observer,
+                "hhel.mode": "reference", "hhel.outcome": error or "finished"}
+        publication.close("error" if error else "finished", error or "", info)
     return RunResult(record, error, saturated, outside)
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from hhel_bringup.stacks import build_dac
-from hhel_msgs_py import contract
+from hhel_msgs_py import cdr, contract
 from hhel_msgs_py.node import CommandNode
 
 INPUTS = (contract.MOTOR_STATE, contract.VELOCITY, contract.ACCELERATION, contract.MU_HAT)
@@ -18,14 +18,14 @@ class DACNode(CommandNode):
         self.core = build_dac(scenario)
         self.start_commanding(INPUTS)
 
-    def torque(self, messages: dict) -> float:
+    def torque(self, messages: dict[str, bytes]) -> float:
         """All inputs of step k -> T_m* [N m] of step k."""
-        motor_speed, _ = contract.read_motor_state(messages[contract.MOTOR_STATE])
-        adhesion_hat, load_torque_hat = contract.read_vector(messages[contract.MU_HAT])
+        motor_speed, _ = cdr.read_motor_state(messages[contract.MOTOR_STATE])
+        adhesion_hat, load_torque_hat = cdr.read_vector(messages[contract.MU_HAT])
         command = self.core.step(
             motor_speed,
-            messages[contract.VELOCITY].twist.linear.x,
-            messages[contract.ACCELERATION].accel.linear.x,
+            cdr.read_vector(messages[contract.VELOCITY])[0],
+            cdr.read_vector(messages[contract.ACCELERATION])[0],
             load_torque_hat,
             adhesion_hat,
         )

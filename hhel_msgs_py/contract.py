@@ -18,14 +18,21 @@ header (stamp_of_step / step_of_stamp), so the lock-step and the bags are exact.
 | /diagnostics | diagnostic_msgs/msg/DiagnosticArray | per axle OK / WARN / ERROR | plant |
 | /hhel/scenario | std_msgs/msg/String | the run's scenario YAML (transient local) | plant |
 | /hhel/ready | std_msgs/msg/String | name of a node whose endpoints are all matched (transient local) | every node |
-| /hhel/status | std_msgs/msg/String | YAML {state: running / finished / error, step, message} (transient local) | plant |
+| /hhel/status | std_msgs/msg/String | YAML {state: waiting / running / finished / error, step, message} (transient local) | plant |
+| /hhel/published | std_msgs/msg/String | YAML {node, topics: {topic: messages published}}, once at shutdown (transient local) | every node |
 
 /axleN/truth is for analysis and recording only: no controller or observer subscribes to it.
+
+Bags: every message is logged at the sim time of its step (the stamp at CDR offset 4 of every
+per-step type, see log_time); latched topics at the latest /clock seen.
 """
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
+
+import yaml
 
 STEP_QOS_DEPTH = 1000
 """History of every per-step topic: reliable, volatile, keep last 1000 (one second at 1 kHz)."""
@@ -40,6 +47,7 @@ DIAGNOSTICS = "/diagnostics"
 SCENARIO = "/hhel/scenario"
 READY = "/hhel/ready"
 STATUS = "/hhel/status"
+PUBLISHED = "/hhel/published"
 
 MOTOR_STATE = "motor_state"
 TRUTH = "truth"
@@ -56,6 +64,7 @@ MESSAGE_TYPES = {
     SCENARIO: "std_msgs/msg/String",
     READY: "std_msgs/msg/String",
     STATUS: "std_msgs/msg/String",
+    PUBLISHED: "std_msgs/msg/String",
     MOTOR_STATE: "sensor_msgs/msg/JointState",
     TRUTH: "diagnostic_msgs/msg/DiagnosticArray",
     MU_HAT: "geometry_msgs/msg/Vector3Stamped",
@@ -64,7 +73,7 @@ MESSAGE_TYPES = {
 }
 """Topic (absolute, or relative to an axle namespace) -> ROS type name."""
 
-LATCHED_TOPICS = (SCENARIO, READY, STATUS)
+LATCHED_TOPICS = (SCENARIO, READY, STATUS, PUBLISHED)
 
 
 def message_type(topic: str) -> str:
@@ -115,6 +124,35 @@ def stamp_of_step(step: int, control_rate: float) -> tuple[int, int]:
 def step_of_stamp(sec: int, nanosec: int, control_rate: float) -> int:
     """k of a stamp written by stamp_of_step."""
     return round((sec * 1_000_000_000 + nanosec) / period_ns(control_rate))
+
+
+def log_time(cdr: bytes | memoryview) -> int:
+    """Sim time [ns] of a serialized per-step message: its header stamp (or Clock's clock), the
+    first field of every per-step type, right after the 4-byte CDR encapsulation header."""
+    byte_order = "<" if cdr[1] & 1 else ">"
+    sec, nanosec = struct.unpack_from(byte_order + "iI", cdr, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def step_of_cdr(cdr: bytes | memoryview, control_rate: float) -> int:
+    """k of a serialized per-step message (its stamp, see log_time)."""
+    return round(log_time(cdr) / period_ns(control_rate))
+
+
+def status_text(state: str, step: int, message: str = "") -> str:
+    """/hhel/status YAML."""
+    return yaml.safe_dump({"state": state, "step": step, "message": message}, sort_keys=False)
+
+
+def published_text(node: str, counts: dict[str, int]) -> str:
+    """/hhel/published YAML: what node `node` (FQN) published, per topic."""
+    return yaml.safe_dump({"node": node, "topics": dict(sorted(counts.items()))}, sort_keys=False)
+
+
+def read_published(text: str) -> tuple[str, dict[str, int]]:
+    """(node FQN, {topic: count}) of a /hhel/published message."""
+    document = yaml.safe_load(text)
+    return str(document["node"]), {str(t): int(n) for t, n in (document.get("topics") or {}).items()}
 
 
 def stack_nodes(stack: str) -> tuple[str, ...]:

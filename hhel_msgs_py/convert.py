@@ -1,103 +1,144 @@
-"""Between hhel's numbers and the standard messages of contract.py (message packages only, no rclpy).
+"""Between hhel's numbers and the standard messages of contract.py, for any message library.
 
-Each `*_message` function builds the message of one topic for control step k; the `read_*`
-functions of contract.py return the numbers back, exactly (float64 fields, repr() strings).
+MessageBuilder builds the message of one topic for control step k through a MessageFactory:
+the graph's nodes pass one that makes rclpy messages (hhel_msgs_py.node.RosMessageFactory),
+the reference runner one that makes rosbags messages (hhel_analysis.bag.RosbagsMessageFactory),
+so a graph's bag and the reference's bag hold the same messages. The `read_*` functions of
+contract.py return the numbers back, exactly (float64 fields, repr() strings).
+
+This module imports no ROS and no message package.
 """
 
 from __future__ import annotations
 
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3Stamped
-from nav_msgs.msg import Odometry
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 from hhel_msgs_py.contract import TRUTH_FIELDS, joint_name, stamp_of_step
 
 FRAME = "base_link"
 """frame_id of the locomotive's stamped messages (x forward, the direction of travel)."""
+ODOMETRY_FRAME = "odom"
+"""frame_id of /locomotive/odometry (the track, origin at the start of the run)."""
+
+DIAGNOSTIC_OK, DIAGNOSTIC_WARN, DIAGNOSTIC_ERROR = 0, 1, 2
+"""diagnostic_msgs/DiagnosticStatus levels."""
 
 
-def stamp(step: int, control_rate: float) -> Time:
-    """builtin_interfaces/Time of t_k."""
-    sec, nanosec = stamp_of_step(step, control_rate)
-    return Time(sec=sec, nanosec=nanosec)
+class MessageFactory(Protocol):
+    """Makes messages of one library from ROS type names and field values."""
+
+    def make(self, type_name: str, **fields: Any) -> Any:
+        """A message of `type_name` ('pkg/msg/Name'); fields not given keep their default."""
+
+    def byte(self, value: int) -> Any:
+        """The library's value of a `byte` field."""
 
 
+@dataclass(frozen=True)
+class AxleDiagnostic:
+    """One axle's entry of /diagnostics."""
+
+    axle: int
+    level: int
+    """DIAGNOSTIC_OK, DIAGNOSTIC_WARN or DIAGNOSTIC_ERROR."""
+    message: str
+    values: tuple[tuple[str, str], ...]
+    """(key, value) pairs, numbers written with repr()."""
 
 
-def clock_message(step: int, control_rate: float) -> Clock:
-    """/clock at t_k."""
-    return Clock(clock=stamp(step, control_rate))
+class MessageBuilder:
+    """The contract's messages of control step k, made by `factory`."""
 
+    def __init__(self, factory: MessageFactory) -> None:
+        self.factory = factory
+        self.make = factory.make
 
-def velocity_message(step: int, control_rate: float, vehicle_speed: float) -> TwistStamped:
-    """/locomotive/velocity: measured v_t [m/s]."""
-    message = TwistStamped()
-    message.header.stamp, message.header.frame_id = stamp(step, control_rate), FRAME
-    message.twist.linear.x = vehicle_speed
-    return message
+    def stamp(self, step: int, control_rate: float) -> Any:
+        """builtin_interfaces/Time of t_k."""
+        sec, nanosec = stamp_of_step(step, control_rate)
+        return self.make("builtin_interfaces/msg/Time", sec=sec, nanosec=nanosec)
 
+    def header(self, step: int, control_rate: float, frame_id: str = "") -> Any:
+        """std_msgs/Header stamped t_k."""
+        return self.make("std_msgs/msg/Header", stamp=self.stamp(step, control_rate), frame_id=frame_id)
 
-def acceleration_message(step: int, control_rate: float, vehicle_acceleration: float) -> AccelStamped:
-    """/locomotive/acceleration: measured dv_t/dt [m/s^2]."""
-    message = AccelStamped()
-    message.header.stamp, message.header.frame_id = stamp(step, control_rate), FRAME
-    message.accel.linear.x = vehicle_acceleration
-    return message
+    def vector3(self, x: float, y: float = 0.0, z: float = 0.0) -> Any:
+        """geometry_msgs/Vector3."""
+        return self.make("geometry_msgs/msg/Vector3", x=x, y=y, z=z)
 
+    def clock(self, step: int, control_rate: float) -> Any:
+        """/clock at t_k."""
+        return self.make("rosgraph_msgs/msg/Clock", clock=self.stamp(step, control_rate))
 
-def odometry_message(step: int, control_rate: float, distance: float, vehicle_speed: float) -> Odometry:
-    """/locomotive/odometry: true distance [m] and v_t [m/s]."""
-    message = Odometry()
-    message.header.stamp, message.header.frame_id = stamp(step, control_rate), "odom"
-    message.child_frame_id = FRAME
-    message.pose.pose.position.x = distance
-    message.pose.pose.orientation.w = 1.0
-    message.twist.twist.linear.x = vehicle_speed
-    return message
+    def velocity(self, step: int, control_rate: float, vehicle_speed: float) -> Any:
+        """/locomotive/velocity: measured v_t [m/s]."""
+        twist = self.make("geometry_msgs/msg/Twist", linear=self.vector3(vehicle_speed))
+        return self.make("geometry_msgs/msg/TwistStamped", header=self.header(step, control_rate, FRAME), twist=twist)
 
+    def acceleration(self, step: int, control_rate: float, vehicle_acceleration: float) -> Any:
+        """/locomotive/acceleration: measured dv_t/dt [m/s^2]."""
+        accel = self.make("geometry_msgs/msg/Accel", linear=self.vector3(vehicle_acceleration))
+        return self.make("geometry_msgs/msg/AccelStamped", header=self.header(step, control_rate, FRAME), accel=accel)
 
-def motor_state_message(axle: int, step: int, control_rate: float, motor_speed: float, applied_torque: float) -> JointState:
-    """/axleN/motor_state: measured omega_m [rad/s], T_m applied over the last period [N m]."""
-    message = JointState(name=[joint_name(axle)], velocity=[motor_speed], effort=[applied_torque])
-    message.header.stamp = stamp(step, control_rate)
-    return message
+    def odometry(self, step: int, control_rate: float, distance: float, vehicle_speed: float) -> Any:
+        """/locomotive/odometry: true distance [m] and v_t [m/s]."""
+        pose = self.make(
+            "geometry_msgs/msg/Pose",
+            position=self.make("geometry_msgs/msg/Point", x=distance),
+            orientation=self.make("geometry_msgs/msg/Quaternion", w=1.0),
+        )
+        twist = self.make("geometry_msgs/msg/Twist", linear=self.vector3(vehicle_speed))
+        return self.make(
+            "nav_msgs/msg/Odometry",
+            header=self.header(step, control_rate, ODOMETRY_FRAME),
+            child_frame_id=FRAME,
+            pose=self.make("geometry_msgs/msg/PoseWithCovariance", pose=pose),
+            twist=self.make("geometry_msgs/msg/TwistWithCovariance", twist=twist),
+        )
 
+    def motor_state(self, axle: int, step: int, control_rate: float, motor_speed: float, applied_torque: float) -> Any:
+        """/axleN/motor_state: measured omega_m [rad/s], T_m applied over the last period [N m]."""
+        return self.make(
+            "sensor_msgs/msg/JointState", header=self.header(step, control_rate),
+            name=[joint_name(axle)], velocity=[motor_speed], effort=[applied_torque],
+        )
 
+    def torque_command(self, axle: int, step: int, control_rate: float, torque: float) -> Any:
+        """/axleN/torque_cmd: T_m* [N m]."""
+        return self.make(
+            "sensor_msgs/msg/JointState", header=self.header(step, control_rate), name=[joint_name(axle)], effort=[torque]
+        )
 
+    def vector(self, step: int, control_rate: float, x: float, y: float) -> Any:
+        """/axleN/mu_hat (x = mu_hat, y = T_L hat) or /axleN/creep_ref (x = v_s*, y = dv_s*/dt)."""
+        return self.make("geometry_msgs/msg/Vector3Stamped", header=self.header(step, control_rate), vector=self.vector3(x, y))
 
-def torque_command_message(axle: int, step: int, control_rate: float, torque: float) -> JointState:
-    """/axleN/torque_cmd: T_m* [N m]."""
-    message = JointState(name=[joint_name(axle)], effort=[torque])
-    message.header.stamp = stamp(step, control_rate)
-    return message
+    def key_values(self, pairs: Sequence[tuple[str, str]]) -> list:
+        """diagnostic_msgs/KeyValue list."""
+        return [self.make("diagnostic_msgs/msg/KeyValue", key=key, value=value) for key, value in pairs]
 
+    def truth(self, axle: int, step: int, control_rate: float, values: dict[str, float], surface: str) -> Any:
+        """/axleN/truth: TRUTH_FIELDS (repr, exact) and the surface name."""
+        pairs = [(key, repr(float(values[key]))) for key in TRUTH_FIELDS] + [("surface", surface)]
+        status = self.make(
+            "diagnostic_msgs/msg/DiagnosticStatus", level=self.factory.byte(DIAGNOSTIC_OK), name=f"axle{axle}/truth",
+            hardware_id=joint_name(axle), message=surface, values=self.key_values(pairs),
+        )
+        return self.make("diagnostic_msgs/msg/DiagnosticArray", header=self.header(step, control_rate), status=[status])
 
+    def diagnostics(self, step: int, control_rate: float, axles: Sequence[AxleDiagnostic]) -> Any:
+        """/diagnostics: one status per axle, named hhel/axleN."""
+        statuses = [
+            self.make(
+                "diagnostic_msgs/msg/DiagnosticStatus", level=self.factory.byte(entry.level), name=f"hhel/axle{entry.axle}",
+                hardware_id=joint_name(entry.axle), message=entry.message, values=self.key_values(entry.values),
+            )
+            for entry in axles
+        ]
+        return self.make("diagnostic_msgs/msg/DiagnosticArray", header=self.header(step, control_rate), status=statuses)
 
-
-def vector_message(step: int, control_rate: float, x: float, y: float) -> Vector3Stamped:
-    """/axleN/mu_hat (x = mu_hat, y = T_L hat) or /axleN/creep_ref (x = v_s*, y = dv_s*/dt)."""
-    message = Vector3Stamped()
-    message.header.stamp = stamp(step, control_rate)
-    message.vector.x, message.vector.y = x, y
-    return message
-
-
-
-
-def truth_message(axle: int, step: int, control_rate: float, values: dict[str, float], surface: str) -> DiagnosticArray:
-    """/axleN/truth: TRUTH_FIELDS (repr, exact) and the surface name."""
-    status = DiagnosticStatus(
-        level=DiagnosticStatus.OK,
-        name=f"axle{axle}/truth",
-        hardware_id=joint_name(axle),
-        message=surface,
-        values=[KeyValue(key=key, value=repr(float(values[key]))) for key in TRUTH_FIELDS]
-        + [KeyValue(key="surface", value=surface)],
-    )
-    message = DiagnosticArray(status=[status])
-    message.header.stamp = stamp(step, control_rate)
-    return message
-
+    def text(self, data: str) -> Any:
+        """std_msgs/String (/hhel/scenario, /hhel/status, /hhel/ready, /hhel/published)."""
+        return self.make("std_msgs/msg/String", data=data)

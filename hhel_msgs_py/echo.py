@@ -107,6 +107,7 @@ def message_to_csv(msg: Any, truncate_length: int | None = TRUNCATE_LENGTH) -> s
     return _csv(msg, truncate_length)
 
 
+@functools.cache
 def message_class(type_name: str) -> type:
     """The Python class of a graph type string, e.g. 'geometry_msgs/msg/Vector3Stamped'."""
     parts = type_name.split("/")

@@ -5,12 +5,17 @@ A node subclasses HhelNode and only converts: messages -> core `step` -> message
   algorithm's gains dataclass is declared as `section.field` with its docstring as description,
   so `--ros-args -p ntsmo.eta1:=0.003` or `--params-file` override the scenario file.
 - QoS: per-step topics are reliable, volatile, keep last STEP_QOS_DEPTH; /hhel/* are latched.
+- Messages: published and received as serialized CDR (hhel_msgs_py.cdr), never as Python
+  message objects; `self.messages` builds them, the cdr.read_* functions read them.
 - Lock-step: `inputs(...)` joins messages of several topics by the step of their stamps and
   calls back once per step with all of them, in step order.
 - Readiness: once every publisher has the expected subscribers matched and every subscription
   its publisher (contract.topology), the node announces itself on /hhel/ready; the plant
   takes no step before every node has.
-- Counting: every publication is counted per topic; `published` is reported at shutdown.
+- Counting: every publication is counted per topic; at shutdown the node publishes the counts
+  on /hhel/published (latched) and waits until the recorder acknowledged them, so a bag can be
+  checked for loss against what was really published.
+- Shutdown: SIGINT / SIGTERM end the spin loop (not the ROS context), so the report still goes out.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import inspect
+import signal
 import sys
 import textwrap
 from collections import Counter
@@ -25,18 +31,20 @@ from collections.abc import Callable
 from functools import cache
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.task import Future
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 from std_msgs.msg import String
 
 from hhel_bringup.scenario import Scenario, load_scenario
 from hhel_msgs_py import contract
-from hhel_msgs_py.convert import torque_command_message
+from hhel_msgs_py.cdr import CDR_MESSAGES
 from hhel_msgs_py.echo import message_class
 
 STEP_QOS = QoSProfile(
@@ -51,6 +59,10 @@ LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=contract.LATCHED_QOS_DEPTH,
 )
+
+
+REPORT_ACK_TIMEOUT = 2.0
+"""Wall-clock wait [s] for the recorder to acknowledge a node's /hhel/published report."""
 
 
 @cache
@@ -96,7 +108,9 @@ class HhelNode(Node):
         self.published: Counter[str] = Counter()
         self._step_publishers: dict[str, object] = {}
         self._step_subscriptions: dict[str, object] = {}
+        self.messages = CDR_MESSAGES
         self._ready_publisher = self.create_publisher(String, contract.READY, LATCHED_QOS)
+        self._published_publisher = self.create_publisher(String, contract.PUBLISHED, LATCHED_QOS)
         self._readiness_timer = None
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         """This node's wall clock: readiness and watchdog timers must not follow sim time (one
@@ -153,23 +167,23 @@ class HhelNode(Node):
         self._step_publishers[publisher.topic_name] = publisher
         return publisher
 
-    def publish(self, publisher, message) -> None:
-        """Publish and count."""
+    def publish(self, publisher, message: bytes) -> None:
+        """Publish a serialized message and count it."""
         publisher.publish(message)
         self.published[publisher.topic_name] += 1
 
-    def step_subscription(self, topic: str, callback: Callable, raw: bool = False) -> None:
-        """Reliable per-step subscription of a contract topic (raw: the callback gets CDR bytes)."""
+    def step_subscription(self, topic: str, callback: Callable[[bytes], None]) -> None:
+        """Reliable subscription of a contract topic; the callback gets the serialized message."""
         qos = LATCHED_QOS if topic in contract.LATCHED_TOPICS else STEP_QOS
-        subscription = self.create_subscription(message_class(contract.message_type(topic)), topic, callback, qos, raw=raw)
+        subscription = self.create_subscription(message_class(contract.message_type(topic)), topic, callback, qos, raw=True)
         self._step_subscriptions[subscription.topic_name] = subscription
 
     def inputs(self, topics: tuple[str, ...], callback: Callable[[int, dict], None]) -> None:
-        """Subscribe to `topics` and call `callback(step, {topic: message})` once per complete step."""
+        """Subscribe to `topics` and call `callback(step, {topic: serialized message})` once per complete step."""
         join = StepInputs(topics, callback)
         rate = self.control_rate
         for topic in topics:
-            self.step_subscription(topic, lambda message, t=topic: join.add(t, contract.step_of(message, rate), message))
+            self.step_subscription(topic, lambda data, t=topic: join.add(t, contract.step_of_cdr(data, rate), data))
 
     @property
     def control_rate(self) -> float:
@@ -208,20 +222,33 @@ class HhelNode(Node):
         started = self.steady.now()
 
         def check() -> None:
+            if self._readiness_timer is None:  # an expiry queued before the timer was destroyed
+                return
             missing = self.unmatched()
             if not missing:
                 self.destroy_timer(self._readiness_timer)
-                self._ready_publisher.publish(String(data=self.get_fully_qualified_name()))
+                self._readiness_timer = None
+                self.publish(self._ready_publisher, self.messages.text(self.get_fully_qualified_name()))
             elif (self.steady.now() - started).nanoseconds * 1e-9 > self.startup_timeout:
                 self.get_logger().error(f"endpoints not matched within {self.startup_timeout} s: {missing}")
                 self.destroy_timer(self._readiness_timer)
+                self._readiness_timer = None
 
         self._readiness_timer = self.create_timer(0.02, check, clock=self.steady)
 
-    def report(self) -> None:
-        """Log what this node published, per topic (at shutdown)."""
-        counts = ", ".join(f"{topic}={n}" for topic, n in sorted(self.published.items()))
-        self.get_logger().info(f"published: {counts or 'nothing'}")
+    def on_shutdown(self, executor) -> None:
+        """Called in the node's own process when it stops, before the report (default: nothing)."""
+
+    def report(self, log: bool = True) -> bool:
+        """At shutdown: log (if `log`) what this node published per topic, publish it on
+        /hhel/published and wait (REPORT_ACK_TIMEOUT) for every subscriber to acknowledge;
+        True if acknowledged."""
+        if log:
+            counts = ", ".join(f"{topic}={n}" for topic, n in sorted(self.published.items()))
+            self.get_logger().info(f"published: {counts or 'nothing'}")
+        text = contract.published_text(self.get_fully_qualified_name(), dict(self.published))
+        self._published_publisher.publish(self.messages.text(text))
+        return self._published_publisher.wait_for_all_acked(Duration(seconds=REPORT_ACK_TIMEOUT))
 
 
 class CommandNode(HhelNode):
@@ -234,13 +261,13 @@ class CommandNode(HhelNode):
         self.inputs(topics, self._on_step)
         self.announce_when_matched()
 
-    def torque(self, messages: dict) -> float:
-        """T_m* [N m] of one step from its input messages (topic -> message)."""
+    def torque(self, messages: dict[str, bytes]) -> float:
+        """T_m* [N m] of one step from its input messages (topic -> serialized message)."""
         raise NotImplementedError
 
     def _on_step(self, step: int, messages: dict) -> None:
         torque = self.torque(messages)
-        self.publish(self.torque_cmd, torque_command_message(self.axle, step, self.control_rate, torque))
+        self.publish(self.torque_cmd, self.messages.torque_command(self.axle, step, self.control_rate, torque))
 
 
 def node_main(node_class: type[HhelNode]) -> Callable[[], None]:
@@ -249,23 +276,29 @@ def node_main(node_class: type[HhelNode]) -> Callable[[], None]:
 
 
 def run_node(node_class: type[HhelNode], args: list[str] | None = None) -> int:
-    """`python -m hhel_<pkg>` entry: init, spin on an EventsExecutor until shutdown, report; exit code."""
-    rclpy.init(args=args if args is not None else sys.argv)
+    """`python -m hhel_<pkg>` entry: init, spin on an EventsExecutor until the node is done or
+    SIGINT / SIGTERM arrives, report what was published; the exit code (0 when stopped)."""
+    stop: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: stop.append(signum)) for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    executor = EventsExecutor()
     try:
         node = node_class()
-        executor = EventsExecutor()
         executor.add_node(node)
-        while not node.done.done():  # rclpy 7.1's EventsExecutor never returns without a timeout
-            executor.spin_until_future_complete(node.done, timeout_sec=0.5)
-        return node.done.result()
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not node.done.done() and not stop:  # rclpy 7.1's EventsExecutor never returns without a timeout
+            executor.spin_until_future_complete(node.done, timeout_sec=0.1)
+        return node.done.result() if node.done.done() else 0
+    except ExternalShutdownException:
         return 0
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     finally:
         if node is not None:
+            node.on_shutdown(executor)
             node.report()
             node.destroy_node()
         rclpy.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 from hhel_bringup.stacks import OBSERVERS, build_observer
-from hhel_msgs_py import contract
-from hhel_msgs_py.convert import vector_message
+from hhel_msgs_py import cdr, contract
 from hhel_msgs_py.node import HhelNode
 
 
@@ -20,9 +19,9 @@ class ObserverNode(HhelNode):
         self.step_subscription(contract.MOTOR_STATE, self.on_motor_state)
         self.announce_when_matched()
 
-    def on_motor_state(self, message) -> None:
+    def on_motor_state(self, message: bytes) -> None:
         """omega_m and applied T_m of step k -> mu_hat, T_L hat of step k."""
-        motor_speed, applied_torque = contract.read_motor_state(message)
+        motor_speed, applied_torque = cdr.read_motor_state(message)
         estimate = self.core.step(motor_speed, applied_torque)
-        step = contract.step_of(message, self.control_rate)
-        self.publish(self.mu_hat, vector_message(step, self.control_rate, estimate.adhesion, estimate.load_torque))
+        step = contract.step_of_cdr(message, self.control_rate)
+        self.publish(self.mu_hat, self.messages.vector(step, self.control_rate, estimate.adhesion, estimate.load_torque))

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 from hhel_bringup.stacks import build_seeker
-from hhel_msgs_py import contract
-from hhel_msgs_py.convert import vector_message
+from hhel_msgs_py import cdr, contract
 from hhel_msgs_py.node import HhelNode
 
 
@@ -19,12 +18,12 @@ class SeekerNode(HhelNode):
         self.step_subscription(contract.MU_HAT, self.on_mu_hat)
         self.announce_when_matched()
 
-    def on_mu_hat(self, message) -> None:
+    def on_mu_hat(self, message: bytes) -> None:
         """mu_hat of step k -> v_s*, dv_s*/dt of step k."""
-        adhesion, _ = contract.read_vector(message)
+        adhesion, _ = cdr.read_vector(message)
         reference = self.core.step(adhesion)
-        step = contract.step_of(message, self.control_rate)
+        step = contract.step_of_cdr(message, self.control_rate)
         self.publish(
             self.creep_ref,
-            vector_message(step, self.control_rate, reference.creep_speed, reference.creep_acceleration),
+            self.messages.vector(step, self.control_rate, reference.creep_speed, reference.creep_acceleration),
         )

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import functools
+import os
+import signal
+from pathlib import Path
 
 import pytest
+from graph_helpers import start_run
 
 from hhel_bringup.reference import RunResult, run_reference
 from hhel_bringup.scenario import Scenario, load_scenario
@@ -20,3 +24,20 @@ def paper() -> Scenario:
 def reference_run(stack: str, observer: str) -> RunResult:
     """One in-process run of the paper scenario per (stack, observer), shared by all tests."""
     return run_reference(load_scenario("paper"), stack, observer)
+
+
+@pytest.fixture(scope="session")
+def composed_runs(tmp_path_factory) -> dict[str, Path]:
+    """The paper scenario through the composed graph, smes-ablf and dac at the same time, each in
+    its own domain: stack -> output folder (bag/, timeseries.csv, metrics.json, ...)."""
+    out = tmp_path_factory.mktemp("composed")
+    runs = {stack: start_run(out / stack, "--mode", "composed", "--stack", stack) for stack in ("smes-ablf", "dac")}
+    try:
+        results = {stack: p.communicate(timeout=900) for stack, p in runs.items()}
+    finally:
+        for p in runs.values():
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+    for stack, p in runs.items():
+        assert p.returncode == 0, results[stack][1]
+    return {stack: out / stack for stack in runs}

@@ -20,6 +20,7 @@ import yaml
 from conftest import reference_run
 from graph_helpers import processes_of_domain, read_domain, shortened_paper, start_run
 
+from hhel_analysis.bag_reader import bag_summary, read_messages
 from hhel_analysis.record import RunRecord
 from hhel_bringup.isolation import isolated_environment, reserve_domain_id
 from hhel_bringup.scenario import SCENARIO_DIR
@@ -43,10 +44,18 @@ def assert_equals_reference(out, stack):
     np.testing.assert_array_equal(graph.surface, reference.surface)
 
 
-@pytest.mark.parametrize("mode", ["composed", "processes"])
-def test_two_graphs_at_once_both_equal_the_reference(tmp_path, mode):
-    """smes-ablf and dac run at the same time on the machine, each in its own domain."""
-    runs = {stack: start_run(tmp_path / stack, "--mode", mode, "--stack", stack) for stack in ("smes-ablf", "dac")}
+@pytest.mark.parametrize("stack", ["smes-ablf", "dac"])
+def test_composed_graph_equals_the_reference(composed_runs, stack):
+    """Both stacks ran at the same time on the machine (conftest.composed_runs), each in its own domain."""
+    assert_equals_reference(composed_runs[stack], stack)
+    metrics = json.loads((composed_runs[stack] / "metrics.json").read_text())
+    assert metrics["config"]["mode"] == "composed" and metrics["config"]["outcome"] == "finished"
+    assert metrics["config"]["lost"] == {}
+
+
+def test_two_process_graphs_at_once_both_equal_the_reference(tmp_path):
+    """smes-ablf and dac, one process per node, at the same time, each in its own domain."""
+    runs = {stack: start_run(tmp_path / stack, "--mode", "processes", "--stack", stack) for stack in ("smes-ablf", "dac")}
     try:
         domains = {stack: read_domain(p) for stack, p in runs.items()}
         assert domains["smes-ablf"] != domains["dac"]
@@ -57,10 +66,10 @@ def test_two_graphs_at_once_both_equal_the_reference(tmp_path, mode):
                 os.killpg(p.pid, signal.SIGKILL)
     for stack, (code, out, err) in results.items():
         assert code == 0, err
-        assert "snow" in out
+        assert "snow" in out and "every published message is in the bag" in out
         assert_equals_reference(tmp_path / stack, stack)
         metrics = json.loads((tmp_path / stack / "metrics.json").read_text())
-        assert metrics["config"]["mode"] == mode and metrics["config"]["error"] is None
+        assert metrics["config"]["mode"] == "processes" and metrics["config"]["outcome"] == "finished"
 
 
 def graph_endpoints(domain_id: int, topics: dict[str, int]) -> dict[str, list[str]]:
@@ -114,7 +123,7 @@ def test_running_graph_is_inspectable_and_ctrl_c_leaves_nothing(tmp_path):
             assert subscribers[topic] == [contract.RECORDER], topic
         assert {"/axle3/seeker", "/axle3/controller"} <= set(subscribers["/axle3/mu_hat"])
         children = [pid for pid in processes_of_domain(domain_id) if pid != run.pid]
-        assert len(children) == 25  # plant + 8 x (observer, seeker, controller)
+        assert len(children) == 26  # plant, recorder + 8 x (observer, seeker, controller)
         os.killpg(run.pid, signal.SIGINT)
         code, _, err = finish(run, timeout=60)
     finally:
@@ -126,6 +135,40 @@ def test_running_graph_is_inspectable_and_ctrl_c_leaves_nothing(tmp_path):
     assert [pid for pid in processes_of_domain(domain_id) if pid != run.pid] == []
     record = RunRecord.read_csv(tmp_path / "run" / "timeseries.csv")
     assert 0 < len(record.time) < 15000  # what was recorded up to the interrupt is kept
+    assert_bag_complete(tmp_path / "run" / "bag", "stopped before the end")
+
+
+def assert_bag_complete(bag, outcome: str) -> None:
+    """The bag was closed properly: every message the metadata counts is readable, every
+    reported publication is in it, and the outcome says why the run ended."""
+    summary = bag_summary(bag)
+    messages = read_messages(bag)
+    assert {topic: len(found) for topic, found in messages.items()} == {t: s.count for t, s in summary.topics.items()}
+    assert summary.published() and all(summary.topics[t].count == n for t, n in summary.published().items())
+    assert summary.info["hhel.outcome"].startswith(outcome), summary.info["hhel.outcome"]
+
+
+def test_sigterm_closes_the_bag_readable_up_to_that_point(tmp_path):
+    scenario = shortened_paper(tmp_path / "long.yaml", 15.0)
+    run = start_run(tmp_path / "run", "--scenario", str(scenario))
+    try:
+        read_domain(run)
+        time.sleep(8.0)
+        run.send_signal(signal.SIGTERM)  # the orchestrator only, as a service manager would
+        code, out, err = finish(run, timeout=120)
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGKILL)
+    assert code == 143, err
+    assert_bag_complete(tmp_path / "run" / "bag", "interrupted by SIGTERM")
+    assert "every published message is in the bag" in out
+
+
+def test_without_the_recorder_nothing_waits_for_it(tmp_path):
+    scenario = shortened_paper(tmp_path / "short.yaml", 0.2)
+    code, out, err = finish(start_run(tmp_path / "run", "--scenario", str(scenario), "--no-record"), timeout=300)
+    assert code == 0, err
+    assert "not recorded" in out and not (tmp_path / "run" / "bag").exists()
 
 
 

@@ -73,7 +73,7 @@ def test_cli_writes_timeseries_and_metrics(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "dry" in printed and "snow" in printed
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["config"]["stack"] == "smes-ablf" and metrics["config"]["error"] is None
+    assert metrics["config"]["stack"] == "smes-ablf" and metrics["config"]["outcome"] == "finished"
     report = (out / "report.md").read_text()
     assert "fig14_adhesion_map.png" in report and (out / "fig14_adhesion_map.png").stat().st_size > 10_000
     record = RunRecord.read_csv(out / "timeseries.csv")
@@ -103,4 +103,4 @@ def test_a_nan_command_stops_the_run_but_keeps_what_was_recorded(tmp_path, monke
     record = RunRecord.read_csv(out / "timeseries.csv")
     assert len(record.time) == 101 and record.time[-1] == pytest.approx(0.1)
     metrics = json.loads((out / "metrics.json").read_text())
-    assert "axle 3" in metrics["config"]["error"]
+    assert "axle 3" in metrics["config"]["outcome"]

@@ -1,0 +1,188 @@
+"""Reading hhel bags with rosbags (AnyReader): the summary `ros2 bag info` shows, the messages, the run.
+
+Anything that is not a readable hhel bag (missing or corrupt metadata, a truncated or damaged
+.mcap file, a bag without hhel's topics, counts that disagree with the metadata) raises
+BagError naming the bag and the problem.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag2 import ReaderError
+
+from hhel_analysis.bag import TYPESTORE
+from hhel_analysis.from_messages import record_from_messages, record_topics
+from hhel_analysis.record import RunRecord
+from hhel_bringup.scenario import Scenario, ScenarioError, parse_scenario
+from hhel_msgs_py import contract
+
+READ_ERRORS = (
+    AnyReaderError, ReaderError, OSError, EOFError, ValueError, KeyError, IndexError, OverflowError, struct.error,
+)
+"""What rosbags and the file system raise on a damaged bag."""
+CONTENT_ERRORS = (ValueError, KeyError, IndexError)
+"""What the contract readers raise on a message whose bytes were damaged inside a sound container
+(rosbags writes no chunk checksums, so such damage reaches the message fields)."""
+
+
+class BagError(Exception):
+    """A bag that cannot be read as an hhel run."""
+
+
+@dataclass(frozen=True)
+class TopicSummary:
+    """One topic of a bag."""
+
+    type_name: str
+    count: int
+    """Messages of the topic according to the bag's metadata."""
+    serialization_format: str = "cdr"
+
+
+@dataclass(frozen=True)
+class BagSummary:
+    """What metadata.yaml says about a bag."""
+
+    path: Path
+    storage: str
+    files: tuple[str, ...]
+    start_ns: int
+    duration_ns: int
+    message_count: int
+    topics: dict[str, TopicSummary]
+    info: dict[str, str] = field(default_factory=dict)
+    """custom_data (hhel.* keys, see hhel_analysis.bag.INFO_KEYS)."""
+    ros_distro: str = ""
+    """The distro that wrote the bag ("rosbags" for our writer; "" if not recorded)."""
+
+    def published(self) -> dict[str, int]:
+        """{topic: messages published} as the graph's nodes reported it ({} if not recorded)."""
+        text = self.info.get("hhel.published")
+        return {str(t): int(n) for t, n in (yaml.safe_load(text) or {}).items()} if text else {}
+
+    def count_differences(self) -> dict[str, tuple[int, int]]:
+        """{topic: (published, recorded)} of every published topic whose recorded count differs."""
+        recorded = {topic: entry.count for topic, entry in self.topics.items()}
+        return {topic: (count, recorded.get(topic, 0)) for topic, count in self.published().items()
+                if recorded.get(topic, 0) != count}
+
+
+@dataclass(frozen=True)
+class BagRun:
+    """A bag read back as a run."""
+
+    summary: BagSummary
+    scenario: Scenario
+    record: RunRecord
+    messages_read: int
+    """Messages read and deserialized (the record's topics)."""
+
+
+def _open(path: Path) -> AnyReader:
+    """An open AnyReader on the bag folder `path`, or BagError."""
+    bag_summary(path)  # the folder and its metadata are sound
+    reader = AnyReader([path], default_typestore=TYPESTORE)
+    try:
+        reader.open()
+    except READ_ERRORS as error:
+        raise BagError(f"{path}: cannot open the bag: {error}") from None
+    return reader
+
+
+def bag_summary(path: Path) -> BagSummary:
+    """Topics, types, counts, start, duration and custom_data from the bag's metadata.yaml (as
+    `ros2 bag info` reads them; the .mcap file is not opened)."""
+    path = Path(path)
+    metadata_path = path / "metadata.yaml"
+    if not path.exists():
+        raise BagError(f"{path}: no such bag folder")
+    if not path.is_dir():
+        raise BagError(f"{path}: not a bag folder (a bag is the folder holding metadata.yaml and the .mcap file)")
+    if not metadata_path.exists():
+        raise BagError(f"{path}: not a rosbag2 bag (no metadata.yaml)")
+    try:
+        document = yaml.safe_load(metadata_path.read_text())
+        bag = document["rosbag2_bagfile_information"]
+        topics = {
+            str(entry["topic_metadata"]["name"]): TopicSummary(
+                str(entry["topic_metadata"]["type"]), int(entry["message_count"]),
+                str(entry["topic_metadata"].get("serialization_format", "cdr")))
+            for entry in bag["topics_with_message_count"]
+        }
+        summary = BagSummary(
+            path=path,
+            storage=str(bag["storage_identifier"]),
+            files=tuple(str(p) for p in bag["relative_file_paths"]),
+            start_ns=int(bag["starting_time"]["nanoseconds_since_epoch"]),
+            duration_ns=int(bag["duration"]["nanoseconds"]),
+            message_count=int(bag["message_count"]),
+            topics=dict(sorted(topics.items())),
+            info={str(k): str(v) for k, v in (bag.get("custom_data") or {}).items()},
+            ros_distro=str(bag.get("ros_distro", "")),
+        )
+        summary.published()  # hhel.published, if present, is a {topic: count} mapping
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError) as error:
+        raise BagError(f"{path}: unreadable metadata.yaml: {type(error).__name__}: {error}") from None
+    return summary
+
+
+def check_storage(path: Path) -> None:
+    """Open the bag's storage files (header, summary and index, not the messages) and close them:
+    BagError if one is missing, truncated or unreadable."""
+    _open(Path(path)).close()
+
+
+def read_messages(path: Path, topics: set[str] | None = None) -> dict[str, list[Any]]:
+    """Every message of `topics` (all if None), deserialized, by topic, in log-time order.
+    Raises BagError if the .mcap file holds fewer or more messages than its metadata."""
+    path = Path(path)
+    reader = _open(path)
+    try:
+        connections = [c for c in reader.connections if topics is None or c.topic in topics]
+        expected: dict[str, int] = {}
+        for connection in connections:
+            expected[connection.topic] = expected.get(connection.topic, 0) + connection.msgcount
+        found: dict[str, list[Any]] = {topic: [] for topic in expected}
+        try:
+            for connection, _, raw in reader.messages(connections=connections):
+                found[connection.topic].append(reader.deserialize(raw, connection.msgtype))
+        except READ_ERRORS as error:
+            raise BagError(f"{path}: damaged bag: {error}") from None
+    finally:
+        reader.close()
+    for topic, count in expected.items():
+        if len(found[topic]) != count:
+            raise BagError(f"{path}: {topic} has {len(found[topic])} messages, the metadata says {count}")
+    return found
+
+
+def read_run(path: Path) -> BagRun:
+    """The scenario (from /hhel/scenario) and the RunRecord of an hhel bag."""
+    path = Path(path)
+    summary = bag_summary(path)
+    missing = [t for t in (contract.SCENARIO, contract.axle_topic(1, contract.TRUTH)) if t not in summary.topics]
+    if missing:
+        found = ", ".join(summary.topics) or "no topics"
+        raise BagError(f"{path}: not an hhel run: no {', '.join(missing)} (found {found})")
+    axles = sum(1 for topic in summary.topics if topic.endswith("/" + contract.TRUTH))
+    messages = read_messages(path, set(record_topics(axles)) & set(summary.topics))
+    if not messages[contract.SCENARIO]:
+        raise BagError(f"{path}: {contract.SCENARIO} holds no message")
+    try:
+        document = yaml.safe_load(messages[contract.SCENARIO][-1].data)
+        scenario = parse_scenario(document, f"{path}:{contract.SCENARIO}")
+    except (yaml.YAMLError, ScenarioError) as error:
+        raise BagError(f"{path}: the recorded scenario is invalid: {error}") from None
+    try:
+        record = record_from_messages(messages, scenario)
+    except CONTENT_ERRORS as error:
+        raise BagError(f"{path}: damaged message content: {type(error).__name__}: {error}") from None
+    if len(record.time) == 0:
+        raise BagError(f"{path}: no control step recorded")
+    return BagRun(summary, scenario, record, sum(len(found) for found in messages.values()))

@@ -1,0 +1,103 @@
+"""`python -m hhel_bringup.compare`: the main job. Run one scenario with several control stacks at
+once (one orchestrator process per stack, each in its own ROS domain), record each run's bag,
+then compare the bags: side-by-side metrics table, overlaid figures and a Markdown report.
+
+    python -m hhel_bringup.compare --scenario paper --stacks smes-ablf dac --out runs/paper
+
+OUT/<stack>/ holds each run (bag/, run.log, and its own report, written from the bag here, one
+bag per core); OUT/report.md, OUT/metrics.json and OUT/fig*.png the comparison, which is also
+what `python -m hhel_analysis compare` writes.
+Exit code 0 when every run succeeded, else the first failing run's code (2 for bad arguments,
+130 / 143 when interrupted by SIGINT / SIGTERM; the bags recorded until then are compared).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from hhel_analysis.analysis import write_analysis
+from hhel_analysis.bag_reader import BagError
+from hhel_bringup.__main__ import MODES, report_run
+from hhel_bringup.scenario import ScenarioError, load_scenario
+from hhel_bringup.stacks import OBSERVERS, STACKS
+
+
+def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
+    """Command-line options."""
+    parser = argparse.ArgumentParser(prog="python -m hhel_bringup.compare", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", default="paper", help="built-in scenario name or YAML path (default: %(default)s)")
+    parser.add_argument("--stacks", nargs="+", choices=STACKS, default=["smes-ablf", "dac"],
+                        help="control stacks to compare (default: %(default)s)")
+    parser.add_argument("--observer", choices=OBSERVERS, default="ntsmo", help="observer (default: %(default)s)")
+    parser.add_argument("--mode", choices=MODES, default="composed", help="how each run is made (default: %(default)s)")
+    parser.add_argument("--out", type=Path, required=True, help="output folder")
+    parser.add_argument("--force", action="store_true", help="replace bags already in OUT/<stack>/bag")
+    return parser.parse_args(argv)
+
+
+def start(args: argparse.Namespace, stack: str) -> subprocess.Popen:
+    """One orchestrator run of `stack` into OUT/<stack>, its output into OUT/<stack>/run.log."""
+    out = args.out / stack
+    out.mkdir(parents=True, exist_ok=True)
+    command = [sys.executable, "-m", "hhel_bringup", "--scenario", args.scenario, "--stack", stack,
+               "--observer", args.observer, "--mode", args.mode, "--out", str(out), "--no-analysis"]
+    command += ["--force"] if args.force else []
+    log = open(out / "run.log", "w")
+    return subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the process exit code."""
+    args = parse_arguments(argv)
+    stacks = list(dict.fromkeys(args.stacks))
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"{scenario.name}: running {', '.join(stacks)} at the same time ({args.mode} mode) ...", flush=True)
+    started = time.perf_counter()
+    runs = {stack: start(args, stack) for stack in stacks}
+
+    def forward(signum, frame) -> None:
+        """SIGTERM / SIGINT to this process: pass it on; each run closes its bag and exits."""
+        for process in runs.values():
+            if process.poll() is None:
+                process.send_signal(signum)
+
+    previous = {s: signal.signal(s, forward) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        codes = {}
+        for stack, process in runs.items():
+            codes[stack] = process.wait()
+            print(f"  {stack}: exit code {codes[stack]} after {time.perf_counter() - started:.1f} s "
+                  f"(log: {args.out / stack / 'run.log'})", flush=True)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    analysed = []
+    with ProcessPoolExecutor(max_workers=min(len(stacks), os.cpu_count() or 1)) as pool:  # one bag per core
+        readings = {stack: pool.submit(report_run, args.out / stack / "bag", args.out / stack, {}) for stack in stacks}
+        for stack, reading in readings.items():
+            try:
+                analysed.append(reading.result()[0])
+            except BagError as error:
+                print(f"error: {stack}: {error}", file=sys.stderr)
+    if analysed:
+        title = f"{scenario.name}: " + " vs ".join(run.label for run in analysed)
+        print(write_analysis(analysed, args.out, axle=1, title=title))
+        print(f"wrote {args.out}/report.md, metrics.json and the figures "
+              f"({time.perf_counter() - started:.1f} s in all)")
+    failed = [code for code in codes.values() if code != 0]
+    return failed[0] if failed else (0 if len(analysed) == len(stacks) else 1)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

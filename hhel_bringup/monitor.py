@@ -1,0 +1,42 @@
+"""The orchestrator's own node: follows /hhel/status and the sim time of /clock.
+
+It is not part of the topology (nothing waits for it): /clock is read best effort, one
+message deep, so watching the run costs the plant nothing.
+"""
+
+from __future__ import annotations
+
+import yaml
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from hhel_msgs_py import contract
+from hhel_msgs_py.node import LATCHED_QOS, HhelNode
+
+
+class MonitorNode(HhelNode):
+    """Latest /hhel/status and the latest step seen on /clock."""
+
+    def __init__(self, cli_args: list[str] | None = None, context=None) -> None:
+        super().__init__("monitor", cli_args, context)
+        self.rate = self.base_scenario.control_rate
+        self.status: dict = {"state": "waiting", "step": 0, "message": ""}
+        self.step = 0
+        self.create_subscription(String, contract.STATUS, self.on_status, LATCHED_QOS)
+        self.create_subscription(
+            Clock, contract.CLOCK, self.on_clock, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        )
+
+    def on_status(self, message: String) -> None:
+        """Latest /hhel/status of the plant."""
+        self.status = yaml.safe_load(message.data)
+
+    def on_clock(self, message: Clock) -> None:
+        """Latest step k of the run."""
+        self.step = contract.step_of(message, self.rate)
+
+    @property
+    def state(self) -> str:
+        """waiting, running, finished or error."""
+        return str(self.status.get("state"))

@@ -1,0 +1,268 @@
+"""The contract's messages as serialized CDR, written and read directly (struct only, no ROS).
+
+The graph's nodes publish these bytes raw and subscribe raw, which skips building and
+converting Python message objects (the dominant cost of a Python ROS 2 graph). The bytes are
+plain CDR (XCDR1, little endian, ROS 2's wire format) of the standard types: any ROS 2 tool
+reads them, and a test checks every CdrBuilder method against rosbags' serialization of the
+same MessageBuilder (convert.py) message, byte for byte.
+
+Alignment: each primitive is aligned to its size, counted from the end of the 4-byte
+encapsulation header; strings are uint32 length (with the NUL) + bytes + NUL; sequences are
+uint32 count + elements.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+
+from hhel_msgs_py.contract import TRUTH_FIELDS, joint_name, stamp_of_step
+from hhel_msgs_py.convert import DIAGNOSTIC_OK, FRAME, ODOMETRY_FRAME, AxleDiagnostic
+
+ENCAPSULATION = b"\x00\x01\x00\x00"
+"""CDR_LE, no options."""
+ZERO_COVARIANCE = (0.0,) * 36
+ZERO_VECTOR = struct.pack("<3d", 0.0, 0.0, 0.0)
+
+_UINT32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+_TWO_FLOAT64 = struct.Struct("<2d")
+
+
+class CdrWriter:
+    """Appends CDR primitives to a buffer that starts with the encapsulation header."""
+
+    __slots__ = ("buffer",)
+
+    def __init__(self) -> None:
+        self.buffer = bytearray(ENCAPSULATION)
+
+    def align(self, size: int) -> None:
+        """Pad with zeros to a multiple of `size` bytes after the header."""
+        self.buffer += b"\x00" * (-(len(self.buffer) - 4) % size)
+
+    def uint32(self, value: int) -> None:
+        """uint32 (also sequence counts and string lengths)."""
+        self.align(4)
+        self.buffer += _UINT32.pack(value)
+
+    def stamp(self, step: int, control_rate: float) -> None:
+        """builtin_interfaces/Time of t_k."""
+        self.align(4)
+        self.buffer += _STAMP.pack(*stamp_of_step(step, control_rate))
+
+    def string(self, text: str) -> None:
+        """string."""
+        data = text.encode()
+        self.uint32(len(data) + 1)
+        self.buffer += data + b"\x00"
+
+    def strings(self, texts: Sequence[str]) -> None:
+        """string[]."""
+        self.uint32(len(texts))
+        for text in texts:
+            self.string(text)
+
+    def float64s(self, values: Sequence[float], counted: bool = True) -> None:
+        """float64[] (counted) or float64[N] (fixed size, not counted)."""
+        if counted:
+            self.uint32(len(values))
+        if values:
+            self.align(8)
+            self.buffer += struct.pack(f"<{len(values)}d", *values)
+
+    def raw_float64s(self, data: bytes) -> None:
+        """Already packed float64 values (aligned first)."""
+        self.align(8)
+        self.buffer += data
+
+    def octet(self, value: int) -> None:
+        """byte / uint8."""
+        self.buffer.append(value)
+
+    def header(self, step: int, control_rate: float, frame_id: str = "") -> None:
+        """std_msgs/Header stamped t_k."""
+        self.stamp(step, control_rate)
+        self.string(frame_id)
+
+    def key_values(self, pairs: Sequence[tuple[str, str]]) -> None:
+        """diagnostic_msgs/KeyValue[]."""
+        self.uint32(len(pairs))
+        for key, value in pairs:
+            self.string(key)
+            self.string(value)
+
+    def status(self, level: int, name: str, message: str, hardware_id: str, pairs: Sequence[tuple[str, str]]) -> None:
+        """One diagnostic_msgs/DiagnosticStatus."""
+        self.octet(level)
+        self.string(name)
+        self.string(message)
+        self.string(hardware_id)
+        self.key_values(pairs)
+
+    def bytes(self) -> bytes:
+        """The serialized message."""
+        return bytes(self.buffer)
+
+
+class CdrBuilder:
+    """convert.MessageBuilder's methods, returning serialized CDR (bytes) instead of messages."""
+
+    def clock(self, step: int, control_rate: float) -> bytes:
+        """/clock at t_k."""
+        return ENCAPSULATION + _STAMP.pack(*stamp_of_step(step, control_rate))
+
+    def _stamped_vector(self, step: int, control_rate: float, frame_id: str, x: float, y: float = 0.0,
+                        angular: bool = False) -> bytes:
+        """Header + Vector3 (x, y, 0) [+ a zero Vector3]: TwistStamped, AccelStamped, Vector3Stamped."""
+        writer = CdrWriter()
+        writer.header(step, control_rate, frame_id)
+        writer.raw_float64s(struct.pack("<3d", x, y, 0.0) + (ZERO_VECTOR if angular else b""))
+        return writer.bytes()
+
+    def velocity(self, step: int, control_rate: float, vehicle_speed: float) -> bytes:
+        """/locomotive/velocity: measured v_t [m/s]."""
+        return self._stamped_vector(step, control_rate, FRAME, vehicle_speed, angular=True)
+
+    def acceleration(self, step: int, control_rate: float, vehicle_acceleration: float) -> bytes:
+        """/locomotive/acceleration: measured dv_t/dt [m/s^2]."""
+        return self._stamped_vector(step, control_rate, FRAME, vehicle_acceleration, angular=True)
+
+    def odometry(self, step: int, control_rate: float, distance: float, vehicle_speed: float) -> bytes:
+        """/locomotive/odometry: true distance [m] and v_t [m/s]."""
+        writer = CdrWriter()
+        writer.header(step, control_rate, ODOMETRY_FRAME)
+        writer.string(FRAME)
+        writer.float64s((distance, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0) + ZERO_COVARIANCE, counted=False)
+        writer.float64s((vehicle_speed, 0.0, 0.0, 0.0, 0.0, 0.0) + ZERO_COVARIANCE, counted=False)
+        return writer.bytes()
+
+    def _joint_state(self, axle: int, step: int, control_rate: float, velocity: tuple[float, ...],
+                     effort: tuple[float, ...]) -> bytes:
+        """sensor_msgs/JointState of axle N's motor, no position."""
+        writer = CdrWriter()
+        writer.header(step, control_rate)
+        writer.strings((joint_name(axle),))
+        writer.uint32(0)
+        writer.float64s(velocity)
+        writer.float64s(effort)
+        return writer.bytes()
+
+    def motor_state(self, axle: int, step: int, control_rate: float, motor_speed: float, applied_torque: float) -> bytes:
+        """/axleN/motor_state: measured omega_m [rad/s], T_m applied over the last period [N m]."""
+        return self._joint_state(axle, step, control_rate, (motor_speed,), (applied_torque,))
+
+    def torque_command(self, axle: int, step: int, control_rate: float, torque: float) -> bytes:
+        """/axleN/torque_cmd: T_m* [N m]."""
+        return self._joint_state(axle, step, control_rate, (), (torque,))
+
+    def vector(self, step: int, control_rate: float, x: float, y: float) -> bytes:
+        """/axleN/mu_hat (x = mu_hat, y = T_L hat) or /axleN/creep_ref (x = v_s*, y = dv_s*/dt)."""
+        return self._stamped_vector(step, control_rate, "", x, y)
+
+    def truth(self, axle: int, step: int, control_rate: float, values: dict[str, float], surface: str) -> bytes:
+        """/axleN/truth: TRUTH_FIELDS (repr, exact) and the surface name."""
+        writer = CdrWriter()
+        writer.header(step, control_rate)
+        writer.uint32(1)
+        pairs = [(key, repr(float(values[key]))) for key in TRUTH_FIELDS] + [("surface", surface)]
+        writer.status(DIAGNOSTIC_OK, f"axle{axle}/truth", surface, joint_name(axle), pairs)
+        return writer.bytes()
+
+    def diagnostics(self, step: int, control_rate: float, axles: Sequence[AxleDiagnostic]) -> bytes:
+        """/diagnostics: one status per axle, named hhel/axleN."""
+        writer = CdrWriter()
+        writer.header(step, control_rate)
+        writer.uint32(len(axles))
+        for entry in axles:
+            writer.status(entry.level, f"hhel/axle{entry.axle}", entry.message, joint_name(entry.axle), entry.values)
+        return writer.bytes()
+
+    def text(self, data: str) -> bytes:
+        """std_msgs/String."""
+        writer = CdrWriter()
+        writer.string(data)
+        return writer.bytes()
+
+
+CDR_MESSAGES = CdrBuilder()
+
+
+class CdrReader:
+    """Reads CDR primitives from serialized bytes, in order."""
+
+    __slots__ = ("data", "offset")
+
+    def __init__(self, data: bytes) -> None:
+        if len(data) < 4 or data[1] != 1:
+            raise ValueError("not little-endian CDR")
+        self.data = data
+        self.offset = 4
+
+    def align(self, size: int) -> None:
+        """Skip padding to a multiple of `size` after the header."""
+        self.offset += -(self.offset - 4) % size
+
+    def uint32(self) -> int:
+        """uint32."""
+        self.align(4)
+        (value,) = _UINT32.unpack_from(self.data, self.offset)
+        self.offset += 4
+        return value
+
+    def skip_string(self) -> None:
+        """Skip one string."""
+        length = self.uint32()
+        self.offset += length
+
+    def skip_header(self) -> None:
+        """Skip std_msgs/Header."""
+        self.offset += 8
+        self.skip_string()
+
+    def float64s(self) -> tuple[float, ...]:
+        """float64[]."""
+        count = self.uint32()
+        if not count:
+            return ()
+        self.align(8)
+        values = struct.unpack_from(f"<{count}d", self.data, self.offset)
+        self.offset += 8 * count
+        return values
+
+    def vector_xy(self) -> tuple[float, float]:
+        """x, y of a geometry_msgs/Vector3 (z skipped)."""
+        self.align(8)
+        x, y = _TWO_FLOAT64.unpack_from(self.data, self.offset)
+        self.offset += 24
+        return x, y
+
+
+def read_joint_state(data: bytes) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(velocity, effort) of a serialized sensor_msgs/JointState."""
+    reader = CdrReader(data)
+    reader.skip_header()
+    for _ in range(reader.uint32()):
+        reader.skip_string()
+    reader.float64s()
+    return reader.float64s(), reader.float64s()
+
+
+def read_vector(data: bytes) -> tuple[float, float]:
+    """(x, y) of the first Vector3 of a serialized Vector3Stamped (/axleN/mu_hat: mu_hat, T_L hat;
+    /axleN/creep_ref: v_s*, dv_s*/dt), TwistStamped (/locomotive/velocity: v_t [m/s], 0) or
+    AccelStamped (/locomotive/acceleration: dv_t/dt [m/s^2], 0)."""
+    reader = CdrReader(data)
+    reader.skip_header()
+    return reader.vector_xy()
+
+
+def read_motor_state(data: bytes) -> tuple[float, float]:
+    """/axleN/motor_state -> (omega_m [rad/s], T_m applied over the last period [N m])."""
+    velocity, effort = read_joint_state(data)
+    return velocity[0], effort[0]
+
+
+def read_torque_command(data: bytes) -> float:
+    """/axleN/torque_cmd -> T_m* [N m]."""
+    return read_joint_state(data)[1][0]

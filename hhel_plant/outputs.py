@@ -1,0 +1,32 @@
+"""What the plant publishes at t_k, as (topic, message) pairs: one list for the plant node and the
+reference runner's bag, so both carry the same messages."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hhel_msgs_py import contract
+from hhel_msgs_py.convert import MessageBuilder
+from hhel_plant.locomotive import Locomotive, Measurement, Truth
+
+
+def plant_messages(builder: MessageBuilder, step: int, control_rate: float, plant: Locomotive,
+                   measurement: Measurement, truth: Truth) -> list[tuple[str, Any]]:
+    """/clock, the measurements and the truth of step k (t_k = k / control_rate [s])."""
+    messages = [
+        (contract.CLOCK, builder.clock(step, control_rate)),
+        (contract.VELOCITY, builder.velocity(step, control_rate, measurement.vehicle_speed)),
+        (contract.ACCELERATION, builder.acceleration(step, control_rate, measurement.vehicle_acceleration)),
+        (contract.ODOMETRY, builder.odometry(step, control_rate, plant.distance, plant.vehicle_speed)),
+    ]
+    for i in range(plant.parameters.axle_count):
+        axle = i + 1
+        messages.append((contract.axle_topic(axle, contract.MOTOR_STATE), builder.motor_state(
+            axle, step, control_rate, float(measurement.motor_speed[i]), float(measurement.applied_torque[i]))))
+        values = {
+            "mu": truth.adhesion[i], "creep_speed": truth.creep_speed[i], "load_torque": truth.load_torque[i],
+            "omega_m": plant.motor_speed[i], "mu_max": truth.max_adhesion[i], "v_opt": truth.optimal_creep_speed[i],
+        }
+        messages.append((contract.axle_topic(axle, contract.TRUTH),
+                         builder.truth(axle, step, control_rate, values, truth.surface[i])))
+    return messages

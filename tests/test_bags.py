@@ -1,0 +1,137 @@
+"""Recorded bags of the paper scenario: the graph's equal the reference's, nothing is lost, and
+two independent readers (rosbags, mcap + mcap-ros2-support) agree with the metadata."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import reference_run
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from hhel_analysis.analysis import analyse_bag
+from hhel_analysis.bag import TYPESTORE, BagWriter
+from hhel_analysis.bag_reader import bag_summary
+from hhel_analysis.metrics import compute_metrics
+from hhel_bringup.reference import run_reference
+from hhel_msgs_py import contract
+
+GRAPH_ONLY = {contract.READY, contract.PUBLISHED}
+"""Topics about the graph itself, which the reference's bag does not have."""
+
+
+def assert_close(graph, reference, path="metrics", tolerance=1e-9):
+    """Nested metrics equal: numbers to `tolerance` (relative and absolute), the rest exactly."""
+    if isinstance(reference, dict):
+        assert graph.keys() == reference.keys(), path
+        for key in reference:
+            assert_close(graph[key], reference[key], f"{path}.{key}", tolerance)
+    elif isinstance(reference, list):
+        assert len(graph) == len(reference), path
+        for i, (a, b) in enumerate(zip(graph, reference)):
+            assert_close(a, b, f"{path}[{i}]", tolerance)
+    elif isinstance(reference, float) and isinstance(graph, float):
+        assert math.isclose(graph, reference, rel_tol=tolerance, abs_tol=tolerance) or (
+            math.isnan(graph) and math.isnan(reference)), f"{path}: {graph} != {reference}"
+    else:
+        assert graph == reference, path
+
+
+@pytest.mark.parametrize("stack", ["smes-ablf", "dac"])
+def test_metrics_from_the_graphs_bag_equal_the_reference(composed_runs, paper, stack):
+    analysed = analyse_bag(composed_runs[stack] / "bag")
+    reference = compute_metrics(reference_run(stack, "ntsmo").record, paper.gains["ablf"].kb)
+    assert len(analysed.run.record.time) == paper.step_count
+    metrics = {key: value for key, value in analysed.metrics.items() if key != "config"}
+    assert_close(metrics, reference)
+    assert analysed.metrics["config"]["outcome"] == "finished"
+
+
+@pytest.mark.parametrize("stack", ["smes-ablf", "dac"])
+def test_nothing_is_lost(composed_runs, paper, stack):
+    summary = bag_summary(composed_runs[stack] / "bag")
+    published = summary.published()
+    recorded = {topic: entry.count for topic, entry in summary.topics.items()}
+    nodes = contract.graph_nodes(stack, tuple(range(1, 9)), record=True)
+    assert published == {topic: n for topic, n in recorded.items() if topic != contract.PUBLISHED}
+    assert recorded[contract.PUBLISHED] == len(nodes) - 1  # every node but the recorder reports
+    assert recorded[contract.READY] == len(nodes) - 1  # every node but the plant, which waits for them
+    per_step = {edge.topic for edge in contract.topology(stack, tuple(range(1, 9)), True)} - {contract.DIAGNOSTICS}
+    for topic in per_step:  # steps 0..N: the state at t_N and its commands are published too
+        assert recorded[topic] == paper.step_count + 1, topic
+
+
+def read_with_rosbags(bag: Path) -> tuple[Counter, dict]:
+    """Messages per topic and the last deserialized message of each, read by rosbags."""
+    counts, last = Counter(), {}
+    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
+        for connection, _, raw in reader.messages():
+            counts[connection.topic] += 1
+            if connection.topic.startswith("/axle1/"):
+                last[connection.topic] = reader.deserialize(raw, connection.msgtype)
+    return counts, last
+
+
+def read_with_mcap(bag: Path) -> tuple[Counter, dict, dict]:
+    """Messages per topic, the last decoded message of each and the file's encodings, read by
+    mcap with mcap-ros2-support's decoder (no rosbags code involved)."""
+    counts, last = Counter(), {}
+    (path,) = bag.glob("*.mcap")
+    with open(path, "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        encodings = {
+            "profile": reader.get_header().profile,
+            "schemas": {s.encoding for s in summary.schemas.values()},
+            "channels": {c.message_encoding for c in summary.channels.values()},
+        }
+        for _, channel, _, decoded in reader.iter_decoded_messages():
+            counts[channel.topic] += 1
+            if channel.topic.startswith("/axle1/"):
+                last[channel.topic] = decoded
+    return counts, last, encodings
+
+
+def test_both_readers_agree_with_the_metadata(composed_runs):
+    bag = composed_runs["smes-ablf"] / "bag"
+    metadata = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert metadata["version"] == 9 and metadata["storage_identifier"] == "mcap"
+    assert metadata["relative_file_paths"] == ["bag.mcap"]
+    expected = {t["topic_metadata"]["name"]: t["message_count"] for t in metadata["topics_with_message_count"]}
+    assert sum(expected.values()) == metadata["message_count"]
+    by_rosbags, last_rosbags = read_with_rosbags(bag)
+    by_mcap, last_mcap, encodings = read_with_mcap(bag)
+    assert dict(by_rosbags) == expected
+    assert dict(by_mcap) == expected
+    assert encodings == {"profile": "ros2", "schemas": {"ros2msg"}, "channels": {"cdr"}}
+    assert last_rosbags["/axle1/mu_hat"].vector.x == last_mcap["/axle1/mu_hat"].vector.x
+    assert list(last_rosbags["/axle1/torque_cmd"].effort) == list(last_mcap["/axle1/torque_cmd"].effort)
+    assert last_mcap["/axle1/truth"].status[0].values[-1].key == "surface"
+
+
+def canonical(bag: Path) -> dict[str, list[tuple[int, bytes]]]:
+    """(log time, message re-serialized by rosbags) per topic: CDR without the sender's padding bytes."""
+    found: dict[str, list] = {}
+    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
+        for connection, timestamp, raw in reader.messages():
+            message = reader.deserialize(raw, connection.msgtype)
+            found.setdefault(connection.topic, []).append(
+                (timestamp, bytes(TYPESTORE.serialize_cdr(message, connection.msgtype))))
+    return found
+
+
+def test_graph_and_reference_bags_hold_the_same_messages(composed_runs, paper, tmp_path):
+    reference_bag = tmp_path / "reference"
+    run_reference(paper, "smes-ablf", "ntsmo", bag=BagWriter(reference_bag))
+    graph_summary, reference_summary = bag_summary(composed_runs["smes-ablf"] / "bag"), bag_summary(reference_bag)
+    assert {t: s.type_name for t, s in graph_summary.topics.items() if t not in GRAPH_ONLY} == {
+        t: s.type_name for t, s in reference_summary.topics.items()}
+    graph, reference = canonical(composed_runs["smes-ablf"] / "bag"), canonical(reference_bag)
+    for topic, messages in reference.items():
+        assert len(graph[topic]) == len(messages), topic
+        assert graph[topic] == messages, f"{topic}: a message or its log time differs"

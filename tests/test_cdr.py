@@ -1,0 +1,76 @@
+"""The graph's hand-written CDR equals rosbags' serialization of the same messages, byte for byte,
+and rclpy reads it back as the standard types."""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import given
+from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message
+
+from hhel_analysis.bag import TYPESTORE
+from hhel_bringup.reference_bag import ROSBAGS_MESSAGES
+from hhel_msgs_py import cdr, contract
+from hhel_msgs_py.cdr import CDR_MESSAGES
+from hhel_msgs_py.convert import AxleDiagnostic
+from hhel_msgs_py.echo import message_class
+
+finite = st.floats(allow_nan=False, allow_infinity=False)
+steps = st.integers(min_value=0, max_value=10**7)
+rates = st.sampled_from([250.0, 500.0, 1000.0, 4000.0])
+axles = st.integers(min_value=1, max_value=16)
+texts = st.text(max_size=40)
+
+
+def same_as_rosbags(topic: str, method: str, *args) -> bytes:
+    """CdrBuilder.method(*args), checked against rosbags' serialization of MessageBuilder.method(*args)."""
+    mine = getattr(CDR_MESSAGES, method)(*args)
+    reference = bytes(TYPESTORE.serialize_cdr(getattr(ROSBAGS_MESSAGES, method)(*args), contract.message_type(topic)))
+    assert mine == reference, topic
+    return mine
+
+
+@given(steps, rates, finite, finite)
+def test_plant_messages(step, rate, speed, distance):
+    assert contract.step_of_cdr(same_as_rosbags("/clock", "clock", step, rate), rate) == step
+    velocity = same_as_rosbags("/locomotive/velocity", "velocity", step, rate, speed)
+    assert cdr.read_vector(velocity) == (speed, 0.0) and contract.step_of_cdr(velocity, rate) == step
+    assert cdr.read_vector(same_as_rosbags("/locomotive/acceleration", "acceleration", step, rate, speed))[0] == speed
+    same_as_rosbags("/locomotive/odometry", "odometry", step, rate, distance, speed)
+
+
+@given(axles, steps, rates, finite, finite)
+def test_axle_messages(axle, step, rate, x, y):
+    motor = same_as_rosbags("motor_state", "motor_state", axle, step, rate, x, y)
+    assert cdr.read_motor_state(motor) == (x, y) and contract.step_of_cdr(motor, rate) == step
+    command = same_as_rosbags("torque_cmd", "torque_command", axle, step, rate, x)
+    assert cdr.read_torque_command(command) == x
+    assert cdr.read_vector(same_as_rosbags("mu_hat", "vector", step, rate, x, y)) == (x, y)
+
+
+@given(axles, steps, st.lists(finite, min_size=6, max_size=6), texts)
+def test_truth_and_diagnostics(axle, step, values, surface):
+    truth = dict(zip(contract.TRUTH_FIELDS, values))
+    data = same_as_rosbags("truth", "truth", axle, step, 1000.0, truth, surface)
+    read, name = contract.read_truth(TYPESTORE.deserialize_cdr(data, "diagnostic_msgs/msg/DiagnosticArray"))
+    assert name == surface and all(read[k] == truth[k] or math.isnan(truth[k]) for k in truth)
+    entries = [AxleDiagnostic(a, a % 3, f"reason {a}", (("creep_speed", repr(values[0])), ("mu", surface)))
+               for a in range(1, axle + 1)]
+    same_as_rosbags("/diagnostics", "diagnostics", step, 1000.0, entries)
+
+
+@given(texts)
+def test_strings(text):
+    same_as_rosbags("/hhel/status", "text", text)
+
+
+def test_rclpy_reads_our_bytes_as_the_standard_types():
+    """What `ros2 topic echo` would do with the bytes on the wire."""
+    message = deserialize_message(CDR_MESSAGES.motor_state(3, 1234, 1000.0, 81.5, -250.0),
+                                  message_class("sensor_msgs/msg/JointState"))
+    assert message.name == ["axle3_motor"] and list(message.velocity) == [81.5] and list(message.effort) == [-250.0]
+    assert (message.header.stamp.sec, message.header.stamp.nanosec) == (1, 234_000_000)
+    odometry = deserialize_message(CDR_MESSAGES.odometry(5, 1000.0, 9.5, 0.9), message_class("nav_msgs/msg/Odometry"))
+    assert odometry.pose.pose.position.x == 9.5 and odometry.pose.pose.orientation.w == 1.0
+    assert odometry.twist.twist.linear.x == 0.9 and odometry.child_frame_id == "base_link"
