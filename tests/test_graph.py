@@ -198,3 +198,31 @@ def test_a_missing_command_ends_the_run_naming_axle_and_node(tmp_path):
         reservation.release()
     assert plant.returncode == 3
     assert "from axle 3 (/axle3/controller) within 1.0 s" in output
+
+
+def test_the_recorder_records_a_topic_it_discovers(tmp_path):
+    """Any topic that appears in the run's domain is recorded, with its publisher's durability."""
+    scenario = shortened_paper(tmp_path / "five.yaml", 5.0)
+    run = start_run(tmp_path / "run", "--scenario", str(scenario))
+    foreign = None
+    try:
+        domain_id = read_domain(run)
+        script = (
+            "import time, rclpy; from rclpy.qos import QoSProfile, DurabilityPolicy; from std_msgs.msg import String\n"
+            "rclpy.init(); node = rclpy.create_node('operator')\n"
+            "qos = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)\n"
+            "node.create_publisher(String, '/operator/note', qos).publish(String(data='wet rail ahead'))\n"
+            "time.sleep(600)\n"
+        )
+        foreign = subprocess.Popen([sys.executable, "-c", script], env=isolated_environment(domain_id))
+        code, _, err = finish(run, timeout=300)
+    finally:
+        for process in (run, foreign):
+            if process is not None and process.poll() is None:
+                process.kill()
+    assert code == 0, err
+    summary = bag_summary(tmp_path / "run" / "bag")
+    assert summary.topics["/operator/note"].type_name == "std_msgs/msg/String"
+    assert [m.data for m in read_messages(tmp_path / "run" / "bag", {"/operator/note"})["/operator/note"]] == [
+        "wet rail ahead"]
+    assert "/rosout" not in summary.topics and "/parameter_events" not in summary.topics
