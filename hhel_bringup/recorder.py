@@ -31,7 +31,7 @@ from hhel_msgs_py import contract
 from hhel_msgs_py.echo import message_class
 from hhel_msgs_py.node import HhelNode, node_main
 
-CONTRACT_TOPICS = (contract.SCENARIO, contract.STATUS, contract.READY, contract.PUBLISHED)
+CONTRACT_TOPICS = (contract.SCENARIO, contract.STATUS, contract.READY, contract.PUBLISHED, contract.TIMING)
 """Topics recorded besides the topology's per-step topics."""
 DISCOVERY_PERIOD = 0.2
 """Wall-clock period [s] of the search for new topics."""
@@ -127,7 +127,7 @@ class RecorderNode(HhelNode):
     # the end --------------------------------------------------------------------------
     def published_totals(self) -> dict[str, int]:
         """Messages published per topic, summed over every report received and this node's own."""
-        totals: dict[str, int] = dict(self.published)
+        totals: dict[str, int] = self.published()
         for counts in self.reports.values():
             for topic, count in counts.items():
                 totals[topic] = totals.get(topic, 0) + count
@@ -146,14 +146,13 @@ class RecorderNode(HhelNode):
             executor.spin_once(timeout_sec=0.05)
         return self.complete(reporters)
 
-    def close_bag(self, outcome: str | None = None) -> None:
-        """Write custom_data (configuration, outcome, reported totals) and close the bag."""
+    def close_bag(self) -> None:
+        """Write custom_data (configuration, the outcome from /hhel/status, reported totals) and close the bag."""
         if self.bag is None:
             return
-        if outcome is None:
-            state = self.status.get("state")
-            outcome = {"finished": "finished", "error": f"error: {self.status.get('message')}"}.get(
-                state, f"stopped before the end (state {state}, step {self.status.get('step')})")
+        state = self.status.get("state")
+        outcome = {"finished": "finished", "error": f"error: {self.status.get('message')}"}.get(
+            state, f"stopped before the end (state {state}, step {self.status.get('step')})")
         totals = self.published_totals()
         self.bag.set_info({**self.configuration, "hhel.outcome": outcome, "hhel.published": yaml.safe_dump(totals)})
         self.bag.close()

@@ -13,6 +13,7 @@ uint32 count + elements.
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Sequence
 
@@ -26,6 +27,7 @@ ZERO_VECTOR = struct.pack("<3d", 0.0, 0.0, 0.0)
 
 _UINT32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
+_FLOAT64 = struct.Struct("<d")
 _TWO_FLOAT64 = struct.Struct("<2d")
 
 
@@ -71,11 +73,6 @@ class CdrWriter:
             self.align(8)
             self.buffer += struct.pack(f"<{len(values)}d", *values)
 
-    def raw_float64s(self, data: bytes) -> None:
-        """Already packed float64 values (aligned first)."""
-        self.align(8)
-        self.buffer += data
-
     def octet(self, value: int) -> None:
         """byte / uint8."""
         self.buffer.append(value)
@@ -105,6 +102,40 @@ class CdrWriter:
         return bytes(self.buffer)
 
 
+@functools.cache
+def _joint_layout(axle: int, with_velocity: bool) -> tuple[bytes, int, int]:
+    """sensor_msgs/JointState of axle N's motor, one effort and no position: the bytes with zero
+    stamp and values, and the offsets of velocity[0] (with_velocity) and effort[0]."""
+    writer = CdrWriter()
+    writer.header(0, 1.0)
+    writer.strings((joint_name(axle),))
+    writer.uint32(0)
+    velocity_at = 0
+    if with_velocity:
+        writer.uint32(1)
+        writer.align(8)
+        velocity_at = len(writer.buffer)
+        writer.buffer += bytes(8)
+    else:
+        writer.uint32(0)
+    writer.uint32(1)
+    writer.align(8)
+    effort_at = len(writer.buffer)
+    writer.buffer += bytes(8)
+    return writer.bytes(), velocity_at, effort_at
+
+
+@functools.cache
+def _vector_layout(frame_id: str, angular: bool) -> tuple[bytes, int]:
+    """Header + Vector3 [+ Vector3]: the bytes with zero stamp and values, and the offset of x."""
+    writer = CdrWriter()
+    writer.header(0, 1.0, frame_id)
+    writer.align(8)
+    at = len(writer.buffer)
+    writer.buffer += ZERO_VECTOR * (2 if angular else 1)
+    return writer.bytes(), at
+
+
 class CdrBuilder:
     """convert.MessageBuilder's methods, returning serialized CDR (bytes) instead of messages."""
 
@@ -115,10 +146,11 @@ class CdrBuilder:
     def _stamped_vector(self, step: int, control_rate: float, frame_id: str, x: float, y: float = 0.0,
                         angular: bool = False) -> bytes:
         """Header + Vector3 (x, y, 0) [+ a zero Vector3]: TwistStamped, AccelStamped, Vector3Stamped."""
-        writer = CdrWriter()
-        writer.header(step, control_rate, frame_id)
-        writer.raw_float64s(struct.pack("<3d", x, y, 0.0) + (ZERO_VECTOR if angular else b""))
-        return writer.bytes()
+        template, at = _vector_layout(frame_id, angular)
+        buffer = bytearray(template)
+        _STAMP.pack_into(buffer, 4, *stamp_of_step(step, control_rate))
+        _TWO_FLOAT64.pack_into(buffer, at, x, y)
+        return bytes(buffer)
 
     def velocity(self, step: int, control_rate: float, vehicle_speed: float) -> bytes:
         """/locomotive/velocity: measured v_t [m/s]."""
@@ -137,24 +169,22 @@ class CdrBuilder:
         writer.float64s((vehicle_speed, 0.0, 0.0, 0.0, 0.0, 0.0) + ZERO_COVARIANCE, counted=False)
         return writer.bytes()
 
-    def _joint_state(self, axle: int, step: int, control_rate: float, velocity: tuple[float, ...],
-                     effort: tuple[float, ...]) -> bytes:
-        """sensor_msgs/JointState of axle N's motor, no position."""
-        writer = CdrWriter()
-        writer.header(step, control_rate)
-        writer.strings((joint_name(axle),))
-        writer.uint32(0)
-        writer.float64s(velocity)
-        writer.float64s(effort)
-        return writer.bytes()
-
     def motor_state(self, axle: int, step: int, control_rate: float, motor_speed: float, applied_torque: float) -> bytes:
         """/axleN/motor_state: measured omega_m [rad/s], T_m applied over the last period [N m]."""
-        return self._joint_state(axle, step, control_rate, (motor_speed,), (applied_torque,))
+        template, velocity_at, effort_at = _joint_layout(axle, True)
+        buffer = bytearray(template)
+        _STAMP.pack_into(buffer, 4, *stamp_of_step(step, control_rate))
+        _FLOAT64.pack_into(buffer, velocity_at, motor_speed)
+        _FLOAT64.pack_into(buffer, effort_at, applied_torque)
+        return bytes(buffer)
 
     def torque_command(self, axle: int, step: int, control_rate: float, torque: float) -> bytes:
         """/axleN/torque_cmd: T_m* [N m]."""
-        return self._joint_state(axle, step, control_rate, (), (torque,))
+        template, _, effort_at = _joint_layout(axle, False)
+        buffer = bytearray(template)
+        _STAMP.pack_into(buffer, 4, *stamp_of_step(step, control_rate))
+        _FLOAT64.pack_into(buffer, effort_at, torque)
+        return bytes(buffer)
 
     def vector(self, step: int, control_rate: float, x: float, y: float) -> bytes:
         """/axleN/mu_hat (x = mu_hat, y = T_L hat) or /axleN/creep_ref (x = v_s*, y = dv_s*/dt)."""

@@ -105,7 +105,8 @@ class HhelNode(Node):
         self.record = self.declare_value("record", False, "a recorder is part of the graph (it must match before step 0)")
         self.startup_timeout = self.declare_value("startup_timeout", 60.0, "wall-clock limit for matching [s]")
         self.base_scenario = load_scenario(self.scenario_name)
-        self.published: Counter[str] = Counter()
+        self._published: Counter = Counter()
+        """Messages published, per publisher (Publisher.topic_name is too slow for every message)."""
         self._step_publishers: dict[str, object] = {}
         self._step_subscriptions: dict[str, object] = {}
         self.messages = CDR_MESSAGES
@@ -170,7 +171,14 @@ class HhelNode(Node):
     def publish(self, publisher, message: bytes) -> None:
         """Publish a serialized message and count it."""
         publisher.publish(message)
-        self.published[publisher.topic_name] += 1
+        self._published[publisher] += 1
+
+    def published(self) -> dict[str, int]:
+        """Messages published so far, per topic."""
+        counts: Counter[str] = Counter()
+        for publisher, count in self._published.items():
+            counts[publisher.topic_name] += count
+        return dict(counts)
 
     def step_subscription(self, topic: str, callback: Callable[[bytes], None]) -> None:
         """Reliable subscription of a contract topic; the callback gets the serialized message."""
@@ -243,10 +251,11 @@ class HhelNode(Node):
         """At shutdown: log (if `log`) what this node published per topic, publish it on
         /hhel/published and wait (REPORT_ACK_TIMEOUT) for every subscriber to acknowledge;
         True if acknowledged."""
+        published = self.published()
         if log:
-            counts = ", ".join(f"{topic}={n}" for topic, n in sorted(self.published.items()))
+            counts = ", ".join(f"{topic}={n}" for topic, n in sorted(published.items()))
             self.get_logger().info(f"published: {counts or 'nothing'}")
-        text = contract.published_text(self.get_fully_qualified_name(), dict(self.published))
+        text = contract.published_text(self.get_fully_qualified_name(), published)
         self._published_publisher.publish(self.messages.text(text))
         return self._published_publisher.wait_for_all_acked(Duration(seconds=REPORT_ACK_TIMEOUT))
 
