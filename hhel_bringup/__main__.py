@@ -8,6 +8,7 @@ Each records OUT/bag (rosbag2, MCAP; --no-record: no recorder, no bag), checks t
 published message is in it and analyses it (unless --no-analysis) as `python -m hhel_analysis
 report` would: OUT/timeseries.csv (one row per axle per control step), OUT/metrics.json, the
 paper's figures 10-15 (PNG) and OUT/report.md, and prints the per-surface summary (worst axle).
+OUT/run.json holds how the run went: wall time, wall time per step (p50, p99), error.
 Exit code 0 on success, 1 if the run stopped on an error or lost a message (what was
 recorded up to then is still analysed), 2 for bad arguments, scenario or output folder,
 130 / 143 when interrupted by SIGINT / SIGTERM.
@@ -16,6 +17,7 @@ recorded up to then is still analysed), 2 for bad arguments, scenario or output 
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import sys
 import time
@@ -29,6 +31,7 @@ from hhel_bringup.progress import ProgressBar
 from hhel_bringup.reference import run_reference
 from hhel_bringup.scenario import ScenarioError, load_scenario
 from hhel_bringup.stacks import OBSERVERS, STACKS
+from hhel_msgs_py import contract
 
 MODES = ("composed", "processes", "reference")
 
@@ -43,6 +46,8 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, required=True, help="output folder")
     parser.add_argument("--no-record", action="store_true", help="run without the recorder (no bag, no analysis)")
     parser.add_argument("--force", action="store_true", help="replace a bag already in OUT/bag")
+    parser.add_argument("--realtime", action="store_true",
+                        help="graph modes: the plant steps on the wall clock; late commands are held and counted")
     parser.add_argument("--no-analysis", action="store_true", help="record the bag only (analyse it later with hhel_analysis)")
     return parser.parse_args(argv)
 
@@ -74,6 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    if args.realtime and args.mode == "reference":
+        print("error: --realtime needs a graph mode (composed or processes)", file=sys.stderr)
+        return 2
     problem = prepare_output(args.out, args.force)
     if problem:
         print(f"error: {problem}", file=sys.stderr)
@@ -86,14 +94,27 @@ def main(argv: list[str] | None = None) -> int:
         result = run_reference(scenario, args.stack, args.observer, bag=BagWriter(bag) if bag else None)
         error, exit_code = result.error, 1 if result.error else 0
         extra = {"saturated_steps": result.saturated_steps.tolist(), "outside_barrier_steps": result.barrier_steps.tolist()}
+        step_seconds = contract.step_statistics(result.step_seconds)
     else:
-        graph = run_graph(scenario, args.stack, args.observer, args.mode, args.out, progress, record=not args.no_record)
+        graph = run_graph(scenario, args.stack, args.observer, args.mode, args.out, progress,
+                          record=not args.no_record, realtime=args.realtime)
         bag, error, exit_code = graph.bag, graph.error, graph.exit_code
-        extra = {"domain_id": graph.domain_id}
+        extra = {"domain_id": graph.domain_id, **{k: v for k, v in graph.timing.items() if k != "step_seconds"}}
+        step_seconds = graph.timing.get("step_seconds", contract.step_statistics([]))
     progress.close()
     wall = time.perf_counter() - started
     print(f"{scenario.name}: {args.stack} with {args.observer}, {args.mode} mode, run in {wall:.2f} s wall"
           + (f"; stopped: {error}" if error else ""))
+    print(f"{step_seconds['steps']} steps, wall time per step p50 {step_seconds['p50'] * 1e3:.3f} ms, "
+          f"p99 {step_seconds['p99'] * 1e3:.3f} ms")
+    if "deadline_miss_rate" in extra:
+        print(f"real time: {extra['deadline_miss_rate']:.2%} of the commands missed their period "
+              f"(held the last one; per axle {extra['late_commands']}), plant late {extra['plant_overruns']} times")
+    simulated = extra.pop("sim_steps", step_seconds["steps"]) * scenario.control_period
+    run = {"scenario": scenario.name, "stack": args.stack, "observer": args.observer, "mode": args.mode,
+           "recorded": bag is not None, "wall_time": wall, "simulated_time": simulated,
+           "step_seconds": step_seconds, "error": error, **extra}
+    (args.out / "run.json").write_text(json.dumps(run, indent=2) + "\n")
     if bag is None:
         print("not recorded: nothing to analyse")
     else:

@@ -2,9 +2,12 @@
 
 Modes:
 - composed: every node in this process on one EventsExecutor (as a component container would);
+  the recorder too (measured: in its own process it cannot keep up with the graph, and the
+  reliable writers then wait for it);
 - processes: one OS process per node (`python -m hhel_plant ...`, as `ros2 launch` would).
 The recorder (hhel_bringup.recorder) is one of the nodes unless recording is turned off; a
-monitor node in this process follows /hhel/status and /clock. Every run reserves its own
+monitor node in this process follows /hhel/status and /clock. Logs of the node processes go
+to out_dir/logs. Every run reserves its own
 ROS_DOMAIN_ID (hhel_bringup.isolation) with localhost-only discovery.
 
 The end, whatever ended the run (last step, error, SIGINT / SIGTERM, a dead node): every node
@@ -18,6 +21,7 @@ import ctypes
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -82,14 +86,16 @@ class GraphResult:
     error: str | None
     exit_code: int
     domain_id: int
+    timing: dict
+    """The plant's /hhel/timing ({} if it sent none)."""
 
 
 def graph_specs(scenario: Scenario, stack: str, observer: str, axles: tuple[int, ...], mode: str,
-                bag: Path | None) -> list[NodeSpec]:
+                bag: Path | None, realtime: bool = False) -> list[NodeSpec]:
     """The plant, every axle's nodes and (with a `bag` path) the recorder, with their parameters."""
     common = ("-p", f"scenario:={scenario.source}", "-p", f"stack:={stack}", "-p", f"record:={bag is not None}".lower())
     axle_list = "[" + ",".join(str(a) for a in axles) + "]"
-    specs = [NodeSpec("plant", "/", common + ("-p", f"axles:={axle_list}"))]
+    specs = [NodeSpec("plant", "/", common + ("-p", f"axles:={axle_list}", "-p", f"realtime:={realtime}".lower()))]
     if bag is not None:
         specs.append(NodeSpec("recorder", "/", common + (
             "-p", f"axles:={axle_list}", "-p", f"bag:={bag}", "-p", f"observer:={observer}", "-p", f"mode:={mode}")))
@@ -134,12 +140,14 @@ def run_graph(
     progress: Callable[[int, int, float], None] | None = None,
     wall_limit: float = 3600.0,
     record: bool = True,
+    realtime: bool = False,
 ) -> GraphResult:
-    """Run the scenario through the ROS graph in `mode` (composed | processes); the bag is
-    out_dir/bag, the nodes' logs (processes mode) out_dir/logs."""
+    """Run the scenario through the ROS graph in `mode` (composed | processes), lock-step or in
+    `realtime` (the plant on the wall clock); the bag is out_dir/bag, the nodes' logs
+    (processes mode) out_dir/logs."""
     axles = tuple(range(1, scenario.locomotive.axle_count + 1))
     bag = out_dir / "bag" if record else None
-    specs = graph_specs(scenario, stack, observer, axles, mode, bag)
+    specs = graph_specs(scenario, stack, observer, axles, mode, bag, realtime)
     reservation = reserve_domain_id()
     interrupt = Interrupt()
     children: list[subprocess.Popen] = []
@@ -153,24 +161,29 @@ def run_graph(
         executor = EventsExecutor(context=context)
         monitor = MonitorNode(["--ros-args", "-p", f"scenario:={scenario.source}"], context)
         executor.add_node(monitor)
-        if mode == "composed":
-            nodes = [NODES[spec.name][1](["--ros-args", *spec.ros_args], context) for spec in specs]
-            for node in nodes:
+        composed = [spec for spec in specs if mode == "composed"]
+        separate = [spec for spec in specs if spec not in composed]
+        nodes = [NODES[spec.name][1](["--ros-args", *spec.ros_args], context) for spec in composed]
+        plant_thread = None
+        for node in nodes:
+            if realtime and isinstance(node, PlantNode):
+                plant_thread = PlantThread(node, context)  # the plant's clock must not queue behind the axles
+            else:
                 executor.add_node(node)
-        else:
-            (out_dir / "logs").mkdir(parents=True, exist_ok=True)
-            environment = isolated_environment(reservation.domain_id)
-            for spec in specs:
-                log = open(out_dir / "logs" / f"{spec.fqn.strip('/').replace('/', '_')}.log", "w")
-                children.append(subprocess.Popen(
-                    spec.command(), env=environment, stdout=log, stderr=subprocess.STDOUT,
-                    stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent,
-                ))
-        error, exit_code = watch(executor, monitor, scenario, specs, children, interrupt, progress, wall_limit)
-        if mode == "composed":
-            stop_composed(executor, nodes, error)
-        else:
-            stop_processes(executor, specs, children)
+        (out_dir / "logs").mkdir(parents=True, exist_ok=True)
+        environment = isolated_environment(reservation.domain_id)
+        for spec in separate:
+            log = open(out_dir / "logs" / f"{spec.fqn.strip('/').replace('/', '_')}.log", "w")
+            children.append(subprocess.Popen(
+                spec.command(), env=environment, stdout=log, stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent,
+            ))
+        error, exit_code = watch(executor, monitor, scenario, separate, children, interrupt, progress, wall_limit)
+        if plant_thread is not None:
+            plant_thread.stop()
+        stop_composed(executor, nodes)
+        stop_processes(executor, separate, children)
+        timing = monitor.timing
     finally:
         stop_children(children)
         for node in nodes:
@@ -178,7 +191,36 @@ def run_graph(
         rclpy.try_shutdown(context=context)
         interrupt.restore()
         reservation.release()
-    return GraphResult(bag, error, exit_code, reservation.domain_id)
+    return GraphResult(bag, error, exit_code, reservation.domain_id, timing)
+
+
+SWITCH_INTERVAL = 1e-4
+"""[s] How long a thread may hold the GIL before another is let in (Python's default is 5 ms,
+longer than a control period): in real-time mode the plant's thread must get in on time."""
+
+
+class PlantThread:
+    """Real-time mode in one process: the plant on its own executor and thread, so that its
+    wall-clock ticks are not queued behind the axles' callbacks (as on a HIL rig, where the
+    plant simulator and the controllers are separate machines)."""
+
+    def __init__(self, plant: PlantNode, context: rclpy.Context) -> None:
+        sys.setswitchinterval(SWITCH_INTERVAL)
+        self.executor = EventsExecutor(context=context)
+        self.executor.add_node(plant)
+        self.running = True
+        self.thread = threading.Thread(target=self.spin, name="plant", daemon=True)
+        self.thread.start()
+
+    def spin(self) -> None:
+        """Spin the plant until stopped."""
+        while self.running:
+            self.executor.spin_once(timeout_sec=0.1)
+
+    def stop(self) -> None:
+        """Stop spinning and wait for the thread."""
+        self.running = False
+        self.thread.join()
 
 
 def watch(executor, monitor: MonitorNode, scenario: Scenario, specs: list[NodeSpec], children: list[subprocess.Popen],
@@ -216,15 +258,16 @@ def watch(executor, monitor: MonitorNode, scenario: Scenario, specs: list[NodeSp
     return outcome.result()
 
 
-def stop_composed(executor, nodes: list, error: str | None) -> None:
-    """Every node reports what it published; the recorder drains and closes its bag."""
+def stop_composed(executor, nodes: list) -> None:
+    """Every node of this process reports what it published; a recorder among them drains and
+    closes its bag (the node processes do so when they get SIGINT)."""
     recorders = [node for node in nodes if isinstance(node, RecorderNode)]
     others = [node for node in nodes if not isinstance(node, RecorderNode)]
     for node in others:
         node.report(log=False)
     for recorder in recorders:
         recorder.drain(executor, {node.get_fully_qualified_name() for node in others}, recorder.drain_timeout)
-        recorder.close_bag(error or "finished")
+        recorder.close_bag()
 
 
 def stop_processes(executor, specs: list[NodeSpec], children: list[subprocess.Popen], grace: float = 10.0) -> None:

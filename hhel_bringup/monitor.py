@@ -1,4 +1,4 @@
-"""The orchestrator's own node: follows /hhel/status and the sim time of /clock.
+"""The orchestrator's own node: follows /hhel/status, /hhel/timing and the sim time of /clock.
 
 It is not part of the topology (nothing waits for it): /clock is read best effort, one
 message deep, so watching the run costs the plant nothing.
@@ -23,7 +23,9 @@ class MonitorNode(HhelNode):
         self.rate = self.base_scenario.control_rate
         self.status: dict = {"state": "waiting", "step": 0, "message": ""}
         self.step = 0
+        self.timing: dict = {}
         self.create_subscription(String, contract.STATUS, self.on_status, LATCHED_QOS)
+        self.create_subscription(String, contract.TIMING, self.on_timing, LATCHED_QOS)
         self.create_subscription(
             Clock, contract.CLOCK, self.on_clock, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
         )
@@ -31,6 +33,10 @@ class MonitorNode(HhelNode):
     def on_status(self, message: String) -> None:
         """Latest /hhel/status of the plant."""
         self.status = yaml.safe_load(message.data)
+
+    def on_timing(self, message: String) -> None:
+        """The plant's wall-clock timing of the run (contract.timing_text)."""
+        self.timing = yaml.safe_load(message.data)
 
     def on_clock(self, message: Clock) -> None:
         """Latest step k of the run."""

@@ -9,6 +9,7 @@ equal these. With a `bag`, the run also writes every message the graph would pub
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -32,6 +33,8 @@ class RunResult:
     """(A,) number of control periods in which each axle's command was clipped."""
     barrier_steps: np.ndarray
     """(A,) number of control periods with e_2 outside (-k_a, k_b)."""
+    step_seconds: list[float]
+    """Wall time of each control step [s] (measure, stacks, plant, and bag writing if any)."""
 
 
 def build_plant(scenario: Scenario) -> Locomotive:
@@ -73,7 +76,9 @@ def run_reference(
     saturated = np.zeros(count, dtype=int)
     outside = np.zeros(count, dtype=int)
     error = None
+    step_seconds = []
     for k in range(steps):
+        started = time.perf_counter()
         measurement, truth = plant.measure(), plant.truth()
         outputs = axle_outputs(axles, measurement)
         if publication is not None:
@@ -106,6 +111,7 @@ def run_reference(
         saturated += report.saturated
         if publication is not None:
             publication.saturation(report.saturated)
+        step_seconds.append(time.perf_counter() - started)
         if progress is not None:
             progress(k + 1, steps)
     if publication is not None:
@@ -115,7 +121,7 @@ def run_reference(
         info = {"hhel.scenario": scenario.name, "hhel.stack": stack, "hhel.observer": observer,
                 "hhel.mode": "reference", "hhel.outcome": error or "finished"}
         publication.close("error" if error else "finished", error or "", info)
-    return RunResult(record, error, saturated, outside)
+    return RunResult(record, error, saturated, outside, step_seconds)
 
 
 def truncate(record: RunRecord, steps: int) -> RunRecord:

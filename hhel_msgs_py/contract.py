@@ -19,6 +19,7 @@ header (stamp_of_step / step_of_stamp), so the lock-step and the bags are exact.
 | /hhel/scenario | std_msgs/msg/String | the run's scenario YAML (transient local) | plant |
 | /hhel/ready | std_msgs/msg/String | name of a node whose endpoints are all matched (transient local) | every node |
 | /hhel/status | std_msgs/msg/String | YAML {state: waiting / running / finished / error, step, message} (transient local) | plant |
+| /hhel/timing | std_msgs/msg/String | YAML step_seconds {p50, p99, max, mean} of the plant's lock-step, once at the end (transient local) | plant |
 | /hhel/published | std_msgs/msg/String | YAML {node, topics: {topic: messages published}}, once at shutdown (transient local) | every node |
 
 /axleN/truth is for analysis and recording only: no controller or observer subscribes to it.
@@ -48,6 +49,7 @@ SCENARIO = "/hhel/scenario"
 READY = "/hhel/ready"
 STATUS = "/hhel/status"
 PUBLISHED = "/hhel/published"
+TIMING = "/hhel/timing"
 
 MOTOR_STATE = "motor_state"
 TRUTH = "truth"
@@ -65,6 +67,7 @@ MESSAGE_TYPES = {
     READY: "std_msgs/msg/String",
     STATUS: "std_msgs/msg/String",
     PUBLISHED: "std_msgs/msg/String",
+    TIMING: "std_msgs/msg/String",
     MOTOR_STATE: "sensor_msgs/msg/JointState",
     TRUTH: "diagnostic_msgs/msg/DiagnosticArray",
     MU_HAT: "geometry_msgs/msg/Vector3Stamped",
@@ -73,7 +76,7 @@ MESSAGE_TYPES = {
 }
 """Topic (absolute, or relative to an axle namespace) -> ROS type name."""
 
-LATCHED_TOPICS = (SCENARIO, READY, STATUS, PUBLISHED)
+LATCHED_TOPICS = (SCENARIO, READY, STATUS, PUBLISHED, TIMING)
 
 
 def message_type(topic: str) -> str:
@@ -142,6 +145,25 @@ def step_of_cdr(cdr: bytes | memoryview, control_rate: float) -> int:
 def status_text(state: str, step: int, message: str = "") -> str:
     """/hhel/status YAML."""
     return yaml.safe_dump({"state": state, "step": step, "message": message}, sort_keys=False)
+
+
+def step_statistics(step_seconds: list[float]) -> dict[str, float | int]:
+    """{steps, p50, p99, max, mean} of per-step wall times [s] (the median and 99th percentile
+    by nearest rank); all 0 for no step."""
+    ordered = sorted(step_seconds)
+    if not ordered:
+        return {"steps": 0, "p50": 0.0, "p99": 0.0, "max": 0.0, "mean": 0.0}
+
+    def rank(q: float) -> float:
+        return ordered[min(len(ordered) - 1, max(0, round(q * len(ordered)) - 1))]
+
+    return {"steps": len(ordered), "p50": rank(0.5), "p99": rank(0.99), "max": ordered[-1],
+            "mean": sum(ordered) / len(ordered)}
+
+
+def timing_text(step_seconds: list[float], extra: dict | None = None) -> str:
+    """/hhel/timing YAML: step_seconds statistics [s] and `extra` facts."""
+    return yaml.safe_dump({"step_seconds": step_statistics(step_seconds), **(extra or {})}, sort_keys=False)
 
 
 def published_text(node: str, counts: dict[str, int]) -> str:

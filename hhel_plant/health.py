@@ -1,4 +1,5 @@
-"""Per-axle health for /diagnostics: OK, WARN (creep near the barrier or torque clipped), ERROR (skid).
+"""Per-axle health for /diagnostics: OK, WARN (creep near the barrier, torque clipped, or a command
+late in real-time mode), ERROR (skid).
 
 A numpy-only core shared by the plant node and the reference runner, so both publish the
 same /diagnostics: `update` is called once per control step with the truth of t_k and returns
@@ -24,7 +25,8 @@ DIAGNOSTICS_PERIOD = 100
 SKID_MARGIN = 0.1
 """Default creep above v_opt [m/s] reported as a skid (ERROR)."""
 
-REASONS = {DIAGNOSTIC_OK: "ok", DIAGNOSTIC_WARN: "creep near the barrier or torque saturated", DIAGNOSTIC_ERROR: "skid"}
+REASONS = {DIAGNOSTIC_OK: "ok", DIAGNOSTIC_WARN: "creep near the barrier, torque saturated or command late",
+           DIAGNOSTIC_ERROR: "skid"}
 
 
 class HealthMonitor:
@@ -41,11 +43,18 @@ class HealthMonitor:
         self.levels = [DIAGNOSTIC_OK] * axle_count
         self.saturated_periods = np.zeros(axle_count, dtype=int)
         self.last_saturated = np.zeros(axle_count, dtype=bool)
+        self.late_commands = np.zeros(axle_count, dtype=int)
+        self.last_late = np.zeros(axle_count, dtype=bool)
 
     def record_saturation(self, saturated: np.ndarray) -> None:
         """(A,) bool: which axles' commands the motor limits clipped over the last period."""
         self.saturated_periods += saturated
         self.last_saturated = np.asarray(saturated, dtype=bool)
+
+    def record_late(self, late: np.ndarray) -> None:
+        """(A,) bool: which axles' commands missed the last period's deadline (real-time mode)."""
+        self.late_commands += late
+        self.last_late = np.asarray(late, dtype=bool)
 
     def update(self, step: int, truth: Truth) -> list[AxleDiagnostic] | None:
         """The entries to publish at step k, or None when nothing changed and none is due."""
@@ -53,7 +62,7 @@ class HealthMonitor:
         for i, creep in enumerate(truth.creep_speed):
             if creep > truth.optimal_creep_speed[i] + self.skid_margin:
                 levels.append(DIAGNOSTIC_ERROR)
-            elif creep > truth.optimal_creep_speed[i] + self.warn_margin or self.last_saturated[i]:
+            elif creep > truth.optimal_creep_speed[i] + self.warn_margin or self.last_saturated[i] or self.last_late[i]:
                 levels.append(DIAGNOSTIC_WARN)
             else:
                 levels.append(DIAGNOSTIC_OK)
@@ -72,6 +81,7 @@ class HealthMonitor:
                 ("creep_speed", repr(float(truth.creep_speed[i]))),
                 ("mu", repr(float(truth.adhesion[i]))),
                 ("saturated_periods", str(int(self.saturated_periods[i]))),
+                ("late_commands", str(int(self.late_commands[i]))),
             )
             if reason:
                 entries.append(AxleDiagnostic(axle, DIAGNOSTIC_ERROR, reason, values))

@@ -8,10 +8,19 @@ only once every endpoint of the graph is matched and every node has announced it
 commands of step N (so every node has seen it) and reports `finished` on /hhel/status.
 A command that does not arrive within `command_timeout` seconds of wall-clock time ends the
 run with an error naming the axle and the node (exit code 3); so does a non-finite command.
+
+Real-time mode (`realtime:=true`, hardware-in-the-loop style): the plant steps on a wall-clock
+timer at the control rate instead of waiting. Each period it applies the commands of the step
+that arrived in time and, for an axle whose command did not, the last command applied (a
+traction converter holds its torque reference); a late command is dropped. Late commands are
+counted per axle, raise WARN on /diagnostics and go into /hhel/timing with the deadline-miss
+rate and the number of ticks that came more than 1.5 periods after the previous one (the
+plant itself late).
 """
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +50,9 @@ class PlantNode(HhelNode):
         if not self.controlled or any(not 1 <= a <= count for a in self.controlled):
             raise ValueError(f"parameter axles: {list(self.controlled)} must name axles 1..{count}")
         self.command_timeout = self.declare_value("command_timeout", 5.0, "wall-clock wait for a command [s]")
+        self.realtime = self.declare_value(
+            "realtime", False, "step on the wall clock at the control rate; a command that misses its period is "
+            "replaced by the last one applied, as a traction converter holds its torque reference")
         self.health = HealthMonitor(
             count,
             self.declare_value("warn_creep_margin", scenario.gains["ablf"].kb, "WARN when v_s > v_opt + this [m/s]"),
@@ -69,6 +81,13 @@ class PlantNode(HhelNode):
                 contract.axle_topic(axle, contract.TORQUE_CMD), lambda m, a=axle: self.on_command(a, m)
             )
         self.status = self.create_publisher(String, contract.STATUS, LATCHED_QOS)
+        self.timing = self.create_publisher(String, contract.TIMING, LATCHED_QOS)
+        self.step_seconds: list[float] = []
+        self.step_started = 0.0
+        self.held = np.zeros(count)
+        self.overruns = 0
+        self.ticks = 0
+        self.last_tick = 0.0
         scenario_text = Path(scenario.source).read_text()
         self.publish(self.create_publisher(String, contract.SCENARIO, LATCHED_QOS), self.messages.text(scenario_text))
         self.create_subscription(String, contract.READY, lambda m: self.ready.add(m.data), LATCHED_QOS)
@@ -95,10 +114,13 @@ class PlantNode(HhelNode):
         self.destroy_timer(self.startup_timer)
         self.started = True
         self.report_status("running")
+        if self.realtime:
+            self.create_timer(1.0 / self.rate, self.tick, clock=self.steady)
         self.publish_step()
 
     def publish_step(self) -> None:
         """Everything the plant publishes at t_k."""
+        self.step_started = time.perf_counter()
         k, plant = self.step_index, self.plant
         truth = plant.truth()
         for topic, message in plant_messages(self.messages, k, self.rate, plant, plant.measure(), truth):
@@ -108,19 +130,43 @@ class PlantNode(HhelNode):
             self.publish(self.diagnostics, self.messages.diagnostics(k, self.rate, entries))
 
     def on_command(self, axle: int, message: bytes) -> None:
-        """Collect the torque command of one axle; advance once every controlled axle's is in."""
-        if not self.started or contract.step_of_cdr(message, self.rate) != self.step_index:
+        """Collect the torque command of one axle of the current step (a late one is dropped); in
+        lock-step, advance once every controlled axle's is in."""
+        if not self.started or self.done.done() or contract.step_of_cdr(message, self.rate) != self.step_index:
             return
         self.commands[axle] = cdr.read_torque_command(message)
         if len(self.commands) < len(self.controlled):
             return
+        self.step_seconds.append(time.perf_counter() - self.step_started)
+        if not self.realtime:
+            self.advance()
+
+    def tick(self) -> None:
+        """Real-time mode, every control period of wall-clock time: advance with the commands that
+        arrived, the last applied one for each axle whose command did not."""
+        if self.done.done():
+            return
+        late = np.zeros(self.plant.parameters.axle_count, dtype=bool)
+        for axle in self.controlled:
+            late[axle - 1] = axle not in self.commands
+        self.health.record_late(late)
+        self.ticks += 1
+        now = time.perf_counter()
+        if self.ticks > 1 and now - self.last_tick > 1.5 / self.rate:
+            self.overruns += 1  # a period passed without a tick: the plant itself was late
+        self.last_tick = now
+        self.advance()
+
+    def advance(self) -> None:
+        """Apply this step's commands over one period and publish the next step (or finish)."""
         self.last_progress = self.steady.now()
         if self.step_index == self.scenario.step_count:
             self.finish()
             return
-        command = np.zeros(self.plant.parameters.axle_count)
+        command = self.held.copy()
         for a, torque in self.commands.items():
             command[a - 1] = torque
+        self.held = command
         self.commands = {}
         try:
             report = self.plant.step(command)
@@ -132,8 +178,8 @@ class PlantNode(HhelNode):
         self.publish_step()
 
     def check_progress(self) -> None:
-        """Watchdog: end the run if a controlled axle's command is overdue."""
-        if not self.started or self.done.done():
+        """Watchdog (lock-step): end the run if a controlled axle's command is overdue."""
+        if not self.started or self.done.done() or self.realtime:
             return
         if (self.steady.now() - self.last_progress).nanoseconds * 1e-9 <= self.command_timeout:
             return
@@ -149,8 +195,20 @@ class PlantNode(HhelNode):
         """Latched /hhel/status."""
         self.publish(self.status, self.messages.text(contract.status_text(state, self.step_index, message)))
 
+    def report_timing(self) -> None:
+        """Latched /hhel/timing: wall time per step, from publishing step k to its last command; in
+        real-time mode also the late commands per axle, the deadline-miss rate and plant overruns."""
+        extra: dict = {"sim_steps": self.step_index}
+        if self.realtime:
+            late = [int(self.health.late_commands[a - 1]) for a in self.controlled]
+            periods = max(1, self.ticks) * len(self.controlled)
+            extra |= {"realtime": True, "late_commands": late, "deadline_miss_rate": sum(late) / periods,
+                     "plant_overruns": self.overruns}
+        self.publish(self.timing, self.messages.text(contract.timing_text(self.step_seconds, extra)))
+
     def finish(self) -> None:
         """The scenario ran to its end."""
+        self.report_timing()
         self.report_status("finished")
         saturated = self.health.saturated_periods.tolist()
         self.get_logger().info(f"finished {self.step_index} steps; saturated periods {saturated}")
@@ -159,6 +217,7 @@ class PlantNode(HhelNode):
     def fail(self, reason: str) -> None:
         """End the run with an error."""
         self.get_logger().error(reason)
+        self.report_timing()
         self.report_status("error", reason)
         if not self.done.done():
             self.done.set_result(EXIT_FAILED)

@@ -21,8 +21,8 @@ from hhel_analysis.metrics import compute_metrics
 from hhel_bringup.reference import run_reference
 from hhel_msgs_py import contract
 
-GRAPH_ONLY = {contract.READY, contract.PUBLISHED}
-"""Topics about the graph itself, which the reference's bag does not have."""
+GRAPH_ONLY = {contract.READY, contract.PUBLISHED, contract.TIMING}
+"""Topics about the graph itself (readiness, reports, wall-clock timing), which the reference's bag does not have."""
 
 
 def assert_close(graph, reference, path="metrics", tolerance=1e-9):

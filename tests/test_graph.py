@@ -160,7 +160,7 @@ def test_sigterm_closes_the_bag_readable_up_to_that_point(tmp_path):
         if run.poll() is None:
             os.killpg(run.pid, signal.SIGKILL)
     assert code == 143, err
-    assert_bag_complete(tmp_path / "run" / "bag", "interrupted by SIGTERM")
+    assert_bag_complete(tmp_path / "run" / "bag", "stopped before the end (state running")
     assert "every published message is in the bag" in out
 
 

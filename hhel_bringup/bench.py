@@ -1,0 +1,238 @@
+"""`python -m hhel_bringup.bench`: what a run costs, measured, and the middleware floor under it.
+
+    python -m hhel_bringup.bench [--scenario paper] [--duration S] [--json FILE] [--scaling]
+
+Runs the scenario (default: the paper's, 15 s, 8 axles, 1 kHz) once per configuration, each as
+its own `python -m hhel_bringup --no-analysis` process, and prints per configuration: wall
+time of the whole command, real-time factor (simulated s / wall s), CPU seconds (every process
+of the run), peak RSS (all its processes together, sampled every 50 ms), steps per second of the
+lock-step and wall time per step p50 / p99. Configurations: reference, composed and processes,
+each with and without the recorder. Then the floor (hhel_bringup.floor: the same topics, hops
+and message sizes, no algorithm) and the composed graph's step time over the floor's; then the
+real-time mode (--realtime) of both graph modes at 1 kHz and 500 Hz: the share of commands that
+missed their period, how often the plant itself was late, and the answer time per step.
+--scaling adds the cost per simulated second against the number of axles (1, 2, 4, 8, 16) and
+the control rate (250 Hz ... 4 kHz), composed and reference, on short runs.
+No timing is asserted anywhere: this prints figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from hhel_bringup.floor import measure_floor
+from hhel_bringup.isolation import apply_isolation, reserve_domain_id
+from hhel_bringup.scenario import load_scenario, scenario_path
+from hhel_msgs_py import contract
+
+CONFIGURATIONS = {
+    "reference": ("reference", False),
+    "reference+bag": ("reference", True),
+    "composed": ("composed", False),
+    "composed+recorder": ("composed", True),
+    "processes": ("processes", False),
+    "processes+recorder": ("processes", True),
+}
+"""Name -> (mode, recorded)."""
+SCALING_AXLES = (1, 2, 4, 8, 16)
+SCALING_RATES = (250.0, 500.0, 1000.0, 2000.0, 4000.0)
+PAGE = os.sysconf("SC_PAGE_SIZE")
+
+
+def tree_rss(root: int) -> int:
+    """Resident memory [bytes] of process `root` and all its descendants, now."""
+    children: dict[int, list[int]] = {}
+    rss: dict[int, int] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            children.setdefault(int(fields[1]), []).append(int(entry.name))
+            rss[int(entry.name)] = int((entry / "statm").read_text().split()[1]) * PAGE
+        except (OSError, IndexError, ValueError):
+            continue
+    total, stack = 0, [root]
+    while stack:
+        pid = stack.pop()
+        total += rss.get(pid, 0)
+        stack.extend(children.get(pid, []))
+    return total
+
+
+def scenario_variant(base: Path, folder: Path, name: str, **changes) -> Path:
+    """A copy of the scenario file `base` with top-level or locomotive fields changed."""
+    document = yaml.safe_load(base.read_text())
+    for key, value in changes.items():
+        if key == "axle_count":
+            document["locomotive"]["axle_count"] = value
+        elif key == "duration":
+            document["duration"] = value
+            document["schedule"] = [c for c in document["schedule"] if c["start"] < value] or document["schedule"][:1]
+        else:
+            document[key] = value
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
+def measure_run(scenario: Path, mode: str, recorded: bool, out: Path, realtime: bool = False) -> dict:
+    """Run `python -m hhel_bringup` once; its run.json plus CPU seconds and peak RSS of the run's processes."""
+    command = [sys.executable, "-m", "hhel_bringup", "--scenario", str(scenario), "--mode", mode, "--out", str(out),
+               "--no-analysis", "--force"] + ([] if recorded else ["--no-record"]) + (["--realtime"] if realtime else [])
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    started = time.perf_counter()
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    peak = 0
+    while process.poll() is None:
+        peak = max(peak, tree_rss(process.pid))
+        time.sleep(0.05)
+    wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if process.returncode != 0:
+        raise RuntimeError(f"{mode} run failed ({process.returncode}): {process.stderr.read()[-2000:]}")
+    run = json.loads((out / "run.json").read_text())
+    steps = run["step_seconds"]
+    loop = steps["mean"] * steps["steps"]
+    return {
+        "mode": mode, "recorded": recorded, "wall_s": wall, "simulated_s": run["simulated_time"],
+        "real_time_factor": run["simulated_time"] / wall,
+        "cpu_s": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
+        "peak_rss_mb": peak / 2**20,
+        "loop_s": loop, "steps_per_s": steps["steps"] / loop if loop > 0 else 0.0,
+        "step_p50_ms": steps["p50"] * 1e3, "step_p99_ms": steps["p99"] * 1e3, "step_mean_ms": steps["mean"] * 1e3,
+        **{key: run[key] for key in ("deadline_miss_rate", "late_commands", "plant_overruns") if key in run},
+    }
+
+
+def measure_floor_run(axles: int, control_rate: float, steps: int, record: bool) -> dict:
+    """The floor in this process (its own domain, localhost only), with or without the recording
+    subscriber: per-step figures."""
+    reservation = reserve_domain_id()
+    try:
+        apply_isolation(reservation.domain_id)
+        result = measure_floor(reservation.domain_id, axles, control_rate, steps, record)
+    finally:
+        reservation.release()
+    stats = contract.step_statistics(result.step_seconds.tolist())
+    return {"steps": stats["steps"], "wall_s": result.wall, "steps_per_s": stats["steps"] / result.wall,
+            "step_p50_ms": stats["p50"] * 1e3, "step_p99_ms": stats["p99"] * 1e3, "step_mean_ms": stats["mean"] * 1e3}
+
+
+def table(rows: dict[str, dict], columns: tuple[tuple[str, str, str], ...]) -> str:
+    """Plain-text table: one row per entry, columns (key, heading, format)."""
+    headings = ["", *(heading for _, heading, _ in columns)]
+    cells = [[name, *(format(row[key], fmt) for key, _, fmt in columns)] for name, row in rows.items()]
+    widths = [max(len(str(r[i])) for r in [headings, *cells]) for i in range(len(headings))]
+    lines = ["  ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(line, widths)))
+             for line in [headings, *cells]]
+    return "\n".join([lines[0], "-" * len(lines[0]), *lines[1:]])
+
+
+RUN_COLUMNS = (("wall_s", "wall [s]", ".1f"), ("real_time_factor", "RTF", ".3f"), ("cpu_s", "CPU [s]", ".1f"),
+               ("peak_rss_mb", "peak RSS [MB]", ".0f"), ("steps_per_s", "steps/s", ".0f"),
+               ("step_p50_ms", "step p50 [ms]", ".3f"), ("step_p99_ms", "step p99 [ms]", ".3f"))
+REALTIME_COLUMNS = (("deadline_miss_rate", "commands late", ".2%"), ("plant_overruns", "plant late [periods]", "d"),
+                    ("step_p50_ms", "answer p50 [ms]", ".3f"), ("step_p99_ms", "answer p99 [ms]", ".3f"))
+COST_COLUMNS = (("cost_s_per_sim_s", "wall s per sim s", ".3f"), ("step_mean_ms", "step mean [ms]", ".3f"))
+
+
+def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
+    """Command-line options."""
+    parser = argparse.ArgumentParser(prog="python -m hhel_bringup.bench", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", default="paper", help="built-in scenario name or YAML path (default: %(default)s)")
+    parser.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
+    parser.add_argument("--configurations", nargs="+", choices=CONFIGURATIONS, default=list(CONFIGURATIONS))
+    parser.add_argument("--realtime-modes", nargs="*", choices=("composed", "processes"), default=["composed", "processes"],
+                        help="graph modes run in real time, with the recorder (default: both)")
+    parser.add_argument("--realtime-rates", nargs="*", type=float, default=[1000.0, 500.0],
+                        help="control rates of the real-time runs [Hz] (default: 1000 500)")
+    parser.add_argument("--scaling", action="store_true", help="also cost vs axles and vs control rate")
+    parser.add_argument("--scaling-duration", type=float, default=2.0, help="simulated seconds of a scaling run")
+    parser.add_argument("--scaling-axles", nargs="+", type=int, default=list(SCALING_AXLES), help="axle counts to scale over")
+    parser.add_argument("--scaling-rates", nargs="+", type=float, default=list(SCALING_RATES), help="control rates [Hz]")
+    parser.add_argument("--json", type=Path, help="write every figure to this JSON file")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit code."""
+    args = parse_arguments(argv)
+    base = scenario_path(args.scenario)
+    scenario = load_scenario(str(base))
+    duration = args.duration or scenario.duration
+    machine = {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
+               "python": platform.python_version(), "system": platform.platform()}
+    results: dict = {"machine": machine, "scenario": scenario.name, "duration_s": duration, "runs": {}}
+    print(f"{scenario.name}: {duration:g} s, {scenario.locomotive.axle_count} axles, {scenario.control_rate:g} Hz "
+          f"on {machine['cpus']} CPUs ({machine['system']})", flush=True)
+    with tempfile.TemporaryDirectory(prefix="hhel-bench-") as folder:
+        work = Path(folder)
+        path = scenario_variant(base, work, "bench", duration=duration)
+        for name in args.configurations:
+            mode, recorded = CONFIGURATIONS[name]
+            results["runs"][name] = measure_run(path, mode, recorded, work / name)
+            print(f"  {name}: {results['runs'][name]['wall_s']:.1f} s", flush=True)
+        steps = round(duration * scenario.control_rate)
+        results["floor"] = {
+            name: measure_floor_run(scenario.locomotive.axle_count, scenario.control_rate, steps, record)
+            for name, record in (("without recorder", False), ("with recorder", True))
+        }
+        for name, floor in (("composed", "without recorder"), ("composed+recorder", "with recorder")):
+            if name in results["runs"]:
+                results[f"{name}_over_floor"] = results["runs"][name]["step_mean_ms"] / results["floor"][floor]["step_mean_ms"]
+        results["realtime"] = {}
+        for mode in args.realtime_modes:
+            for rate in args.realtime_rates:
+                variant = scenario_variant(base, work, "realtime", duration=duration, control_rate=rate)
+                results["realtime"][f"{mode} {rate:g} Hz"] = measure_run(variant, mode, True, work / "realtime", True)
+                print(f"  {mode} in real time at {rate:g} Hz: done", flush=True)
+        if args.scaling:
+            results["scaling"] = scaling(base, work, args.scaling_duration, args.scaling_axles, args.scaling_rates)
+    print(table(results["runs"], RUN_COLUMNS))
+    print("floor (no algorithm; same process layout, hops and messages; the recorder only receives):")
+    print(table(results["floor"], RUN_COLUMNS[4:]))
+    for name, floor in (("composed", "without recorder"), ("composed+recorder", "with recorder")):
+        if f"{name}_over_floor" in results:
+            print(f"{name}: mean step time / floor {floor} = {results[f'{name}_over_floor']:.2f}")
+    if results["realtime"]:
+        print("real time (plant on the wall clock, recorder on; a late command is replaced by the last one):")
+        print(table(results["realtime"], REALTIME_COLUMNS))
+    for kind, rows in results.get("scaling", {}).items():
+        print(f"cost vs {kind}:")
+        print(table(rows, COST_COLUMNS))
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def scaling(base: Path, work: Path, duration: float, axle_counts: list[int], rates: list[float]) -> dict[str, dict]:
+    """Wall seconds of the lock-step per simulated second, composed and reference, against the
+    number of axles and the control rate."""
+    rows: dict[str, dict] = {"axles": {}, "rate": {}}
+    variants = [("axles", f"{n} axles", {"axle_count": n}) for n in axle_counts]
+    variants += [("rate", f"{r:g} Hz", {"control_rate": r}) for r in rates]
+    for kind, label, change in variants:
+        path = scenario_variant(base, work, "scaling", duration=duration, **change)
+        for mode in ("composed", "reference"):
+            run = measure_run(path, mode, False, work / "scaling")
+            rows[kind][f"{label}, {mode}"] = {"cost_s_per_sim_s": run["loop_s"] / run["simulated_s"],
+                                              "step_mean_ms": run["step_mean_ms"], "wall_s": run["wall_s"]}
+            print(f"  scaling {label}, {mode}: {run['wall_s']:.1f} s", flush=True)
+    return rows
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,67 @@
+"""The benchmark runs (a tiny configuration) and reports every figure; the real-time mode holds
+late commands as a converter would and reports them. No timing is asserted."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+from graph_helpers import shortened_paper
+
+from hhel_analysis.bag_reader import read_messages
+from hhel_msgs_py import contract
+
+RUN_FIELDS = {"mode", "recorded", "wall_s", "simulated_s", "real_time_factor", "cpu_s", "peak_rss_mb", "steps_per_s",
+              "step_p50_ms", "step_p99_ms", "step_mean_ms"}
+
+
+def test_benchmark_runs_and_writes_every_figure(tmp_path):
+    out = tmp_path / "bench.json"
+    command = [sys.executable, "-m", "hhel_bringup.bench", "--duration", "0.05", "--json", str(out),
+               "--configurations", "reference", "composed+recorder", "processes",
+               "--realtime-modes", "composed", "--realtime-rates", "500",
+               "--scaling", "--scaling-duration", "0.02", "--scaling-axles", "1", "2", "--scaling-rates", "500"]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=900, check=False)
+    assert result.returncode == 0, result.stderr
+    figures = json.loads(out.read_text())
+    assert set(figures["runs"]) == {"reference", "composed+recorder", "processes"}
+    for name, run in figures["runs"].items():
+        assert RUN_FIELDS <= run.keys(), name
+        assert run["simulated_s"] > 0 and run["cpu_s"] > 0 and run["peak_rss_mb"] > 10, name
+    for floor in ("without recorder", "with recorder"):
+        assert {"steps", "steps_per_s", "step_p50_ms", "step_p99_ms", "step_mean_ms"} <= figures["floor"][floor].keys()
+    assert figures["composed+recorder_over_floor"] > 0
+    realtime = figures["realtime"]["composed 500 Hz"]
+    assert 0 <= realtime["deadline_miss_rate"] <= 1 and len(realtime["late_commands"]) == 8
+    assert set(figures["scaling"]["axles"]) == {f"{n} axles, {m}" for n in (1, 2) for m in ("composed", "reference")}
+    assert set(figures["scaling"]["rate"]) == {"500 Hz, composed", "500 Hz, reference"}
+    assert figures["machine"]["cpus"] >= 1
+    assert "floor" in result.stdout and "real time" in result.stdout
+
+
+def test_realtime_mode_holds_a_late_command_and_reports_it(tmp_path):
+    scenario = shortened_paper(tmp_path / "short.yaml", 0.5)
+    run = subprocess.run([sys.executable, "-m", "hhel_bringup", "--scenario", str(scenario), "--out", str(tmp_path / "run"),
+                          "--realtime", "--no-analysis"], capture_output=True, text=True, timeout=300, check=False)
+    assert run.returncode == 0, run.stderr
+    facts = json.loads((tmp_path / "run" / "run.json").read_text())
+    late = facts["late_commands"]
+    assert len(late) == 8 and 0 <= facts["deadline_miss_rate"] <= 1
+    assert "real time:" in run.stdout and f"per axle {late}" in run.stdout
+    topics = {contract.axle_topic(1, contract.MOTOR_STATE), contract.axle_topic(1, contract.TORQUE_CMD), contract.DIAGNOSTICS}
+    messages = read_messages(tmp_path / "run" / "bag", topics)
+    commands = {contract.step_of(m, 1000.0): float(m.effort[0]) for m in messages[contract.axle_topic(1, contract.TORQUE_CMD)]}
+    applied = [float(m.effort[0]) for m in messages[contract.axle_topic(1, contract.MOTOR_STATE)]]
+    held = 0
+    for k in range(len(applied) - 1):  # over [t_k, t_k+1) the axle got its command of step k, or the last one again
+        if applied[k + 1] != commands.get(k):
+            assert applied[k + 1] == applied[k], f"step {k}: {applied[k + 1]} is neither the command nor the held one"
+            held += 1
+    # held counts only late commands that differ from the one before (at the torque limit they are equal)
+    assert held <= late[0] and (held > 0) == (late[0] > 1)
+    reported = [int({kv.key: kv.value for kv in s.values}["late_commands"])
+                for m in messages[contract.DIAGNOSTICS] for s in m.status if s.name == "hhel/axle1"]
+    assert reported == sorted(reported) and reported[-1] <= late[0]
+    assert np.all(np.isfinite(applied))
