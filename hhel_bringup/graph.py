@@ -7,8 +7,8 @@ Modes:
 - processes: one OS process per node (`python -m hhel_plant ...`, as `ros2 launch` would).
 The recorder (hhel_bringup.recorder) is one of the nodes unless recording is turned off; a
 monitor node in this process follows /hhel/status and /clock. Logs of the node processes go
-to out_dir/logs. Every run reserves its own
-ROS_DOMAIN_ID (hhel_bringup.isolation) with localhost-only discovery.
+to out_dir/logs. Every run reserves its own ROS_DOMAIN_ID (hhel_bringup.isolation) with
+localhost-only discovery.
 
 The end, whatever ended the run (last step, error, SIGINT / SIGTERM, a dead node): every node
 but the recorder stops and publishes what it published on /hhel/published; the recorder
@@ -161,8 +161,7 @@ def run_graph(
         executor = EventsExecutor(context=context)
         monitor = MonitorNode(["--ros-args", "-p", f"scenario:={scenario.source}"], context)
         executor.add_node(monitor)
-        composed = [spec for spec in specs if mode == "composed"]
-        separate = [spec for spec in specs if spec not in composed]
+        composed, separate = (specs, []) if mode == "composed" else ([], specs)
         nodes = [NODES[spec.name][1](["--ros-args", *spec.ros_args], context) for spec in composed]
         plant_thread = None
         for node in nodes:
@@ -170,8 +169,9 @@ def run_graph(
                 plant_thread = PlantThread(node, context)  # the plant's clock must not queue behind the axles
             else:
                 executor.add_node(node)
-        (out_dir / "logs").mkdir(parents=True, exist_ok=True)
         environment = isolated_environment(reservation.domain_id)
+        if separate:
+            (out_dir / "logs").mkdir(parents=True, exist_ok=True)
         for spec in separate:
             log = open(out_dir / "logs" / f"{spec.fqn.strip('/').replace('/', '_')}.log", "w")
             children.append(subprocess.Popen(

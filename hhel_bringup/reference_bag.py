@@ -32,18 +32,15 @@ class ReferenceBag:
         self.rate = scenario.control_rate
         self.health = HealthMonitor(scenario.locomotive.axle_count, scenario.gains["ablf"].kb)
         self.step = 0
+        self.log_time_ns = 0
+        """t_k of the current step [ns]: every message of the step is logged at it."""
         self.write(contract.SCENARIO, ROSBAGS_MESSAGES.text(Path(scenario.source).read_text()))
         self.status("waiting")
         self.status("running")
 
-    def log_time(self) -> int:
-        """t_k of the current step [ns]."""
-        sec, nanosec = contract.stamp_of_step(self.step, self.rate)
-        return sec * 1_000_000_000 + nanosec
-
     def write(self, topic: str, message) -> None:
         """One message at the current step's sim time."""
-        self.bag.write_message(topic, self.log_time(), message)
+        self.bag.write_message(topic, self.log_time_ns, message)
 
     def status(self, state: str, message: str = "") -> None:
         """/hhel/status as the plant reports it."""
@@ -52,6 +49,8 @@ class ReferenceBag:
     def plant_step(self, step: int, plant: Locomotive) -> None:
         """The plant's messages of step k: clock, measurements, truth and, when due, /diagnostics."""
         self.step = step
+        sec, nanosec = contract.stamp_of_step(step, self.rate)
+        self.log_time_ns = sec * 1_000_000_000 + nanosec
         truth = plant.truth()
         for topic, message in plant_messages(ROSBAGS_MESSAGES, step, self.rate, plant, plant.measure(), truth):
             self.write(topic, message)
