@@ -1,9 +1,10 @@
 """Faults in the graph, injected for real: a node process SIGKILLed mid-run.
 
-The killed axle goes to the fail-safe torque ramp with ERROR on /diagnostics naming its node,
-the other seven run on; --respawn hands the axle back to a new process without a skid (the
-axle's surviving nodes cold-start too); with
---on-fault stop the run ends cleanly; the bag keeps every message around the fault.
+Each of an axle's three nodes (observer, seeker, controller) is killed in its own run: the
+killed axle goes to the fail-safe torque ramp with ERROR on /diagnostics naming its node, the
+other seven run on; --respawn hands the axle back to a new process without a skid (the axle's
+surviving nodes cold-start too); with --on-fault stop the run ends cleanly; the bag keeps every
+message around the fault.
 """
 
 from __future__ import annotations
@@ -47,8 +48,10 @@ def steps_of(bag, topic: str) -> list[int]:
     return sorted(contract.step_of(m, 1000.0) for m in read_messages(bag, {topic})[topic])
 
 
-@pytest.mark.parametrize("module,node", [("hhel_observer", "observer"), ("hhel_ablf", "controller")])
-def test_killed_node_fail_safe_then_respawned_without_skid(tmp_path, module, node):
+@pytest.mark.parametrize("module,node,output", [("hhel_observer", "observer", contract.MU_HAT),
+                                                ("hhel_smes", "seeker", contract.CREEP_REF),
+                                                ("hhel_ablf", "controller", contract.TORQUE_CMD)])
+def test_killed_node_fail_safe_then_respawned_without_skid(tmp_path, module, node, output):
     code, out, err, scenario_path = run_with_kill(tmp_path, module, "/axle3", "--respawn")
     assert code == 0, err
     run = json.loads((tmp_path / "run" / "run.json").read_text())
@@ -63,7 +66,7 @@ def test_killed_node_fail_safe_then_respawned_without_skid(tmp_path, module, nod
     for topic in (contract.CLOCK, *(contract.axle_topic(a, contract.MOTOR_STATE) for a in range(1, 9))):
         assert steps_of(bag, topic) == list(range(3001)), topic
     # the dead node's messages up to its death and the new one's from its start: one gap
-    published = steps_of(bag, "/axle3/mu_hat" if node == "observer" else "/axle3/torque_cmd")
+    published = steps_of(bag, contract.axle_topic(3, output))
     gaps = [(a, b) for a, b in zip(published, published[1:]) if b != a + 1]
     assert len(gaps) == 1 and gaps[0][0] >= fault["step"] - 1 and gaps[0][1] < fault["resumed_step"]
     # ERROR on /diagnostics naming the axle's dead node, the others not in error
