@@ -43,9 +43,10 @@ def run_with_kill(tmp_path, module: str, namespace: str, *args: str):
     return run.returncode, out, err, scenario
 
 
-def steps_of(bag, topic: str) -> list[int]:
-    """Sorted steps of the messages of `topic` in `bag`."""
-    return sorted(contract.step_of(m, 1000.0) for m in read_messages(bag, {topic})[topic])
+def steps_of(bag, *topics: str) -> dict[str, list[int]]:
+    """Sorted steps of the messages of each of `topics` in `bag` (one pass over the bag)."""
+    messages = read_messages(bag, set(topics))
+    return {topic: sorted(contract.step_of(m, 1000.0) for m in messages[topic]) for topic in topics}
 
 
 @pytest.mark.parametrize("module,node,output", [("hhel_observer", "observer", contract.MU_HAT),
@@ -63,10 +64,12 @@ def test_killed_node_fail_safe_then_respawned_without_skid(tmp_path, module, nod
     summary = bag_summary(bag)
     assert summary.count_differences() == {} and "back under control" in summary.info["hhel.outcome"]
     # every plant message of every step, before, during and after the fault
-    for topic in (contract.CLOCK, *(contract.axle_topic(a, contract.MOTOR_STATE) for a in range(1, 9))):
-        assert steps_of(bag, topic) == list(range(3001)), topic
+    plant_topics = (contract.CLOCK, *(contract.axle_topic(a, contract.MOTOR_STATE) for a in range(1, 9)))
+    steps = steps_of(bag, contract.axle_topic(3, output), *plant_topics)
+    for topic in plant_topics:
+        assert steps[topic] == list(range(3001)), topic
     # the dead node's messages up to its death and the new one's from its start: one gap
-    published = steps_of(bag, contract.axle_topic(3, output))
+    published = steps[contract.axle_topic(3, output)]
     gaps = [(a, b) for a, b in zip(published, published[1:]) if b != a + 1]
     assert len(gaps) == 1 and gaps[0][0] >= fault["step"] - 1 and gaps[0][1] < fault["resumed_step"]
     # ERROR on /diagnostics naming the axle's dead node, the others not in error
@@ -112,7 +115,7 @@ def test_killed_recorder_is_reported_and_its_bag_recovered(tmp_path):
     bag = tmp_path / "run" / "bag"
     summary = bag_summary(bag)
     assert summary.info["hhel.outcome"].startswith("recovered after the recorder died")
-    clock = steps_of(bag, contract.CLOCK)
+    clock = steps_of(bag, contract.CLOCK)[contract.CLOCK]
     assert clock == list(range(len(clock))) and len(clock) > KILL_AT * 1000 * 0.5  # a contiguous prefix
     assert (tmp_path / "run" / "timeseries.csv").exists()  # and analysed
 
