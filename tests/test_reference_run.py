@@ -1,15 +1,21 @@
-"""The paper scenario in-process: the issue's acceptance figures, from the runner's own output."""
+"""The paper scenario in-process: the acceptance figures, from the runner's own output; and the reference mode of the orchestrator end to end."""
 
 import dataclasses
 import json
 
 import numpy as np
 import pytest
+import yaml
 from conftest import reference_run
+from graph_helpers import shortened_paper
 
 from hhel_analysis.metrics import compute_metrics
 from hhel_analysis.record import RunRecord
 from hhel_bringup.__main__ import main
+from hhel_bringup.reference import run_reference
+from hhel_bringup.scenario import load_scenario
+
+SURFACES = ("dry", "wet", "snow")
 
 
 @pytest.fixture(scope="module")
@@ -68,8 +74,14 @@ def test_baselines_run_and_stay_finite(paper, stack, observer):
 
 
 def test_cli_writes_timeseries_and_metrics(tmp_path, capsys):
+    """The orchestrator's reference mode end to end (bag, analysis, figures) on the paper's three
+    surfaces, one second each (the whole 15 s run is checked above, in process)."""
+    scenario = shortened_paper(tmp_path / "three.yaml", 3.0)
+    document = yaml.safe_load(scenario.read_text())
+    document["schedule"] = [{"start": float(start), "surface": surface} for start, surface in enumerate(SURFACES)]
+    scenario.write_text(yaml.safe_dump(document))
     out = tmp_path / "run"
-    assert main(["--mode", "reference", "--scenario", "paper", "--stack", "smes-ablf", "--out", str(out)]) == 0
+    assert main(["--mode", "reference", "--scenario", str(scenario), "--stack", "smes-ablf", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "dry" in printed and "snow" in printed
     metrics = json.loads((out / "metrics.json").read_text())
@@ -79,7 +91,8 @@ def test_cli_writes_timeseries_and_metrics(tmp_path, capsys):
     record = RunRecord.read_csv(out / "timeseries.csv")
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header[:10] == ["t", "axle", "surface", "omega_m", "torque", "torque_command", "creep_speed", "mu", "mu_hat", "load_torque"]
-    reference = reference_run("smes-ablf", "ntsmo").record
+    reference = run_reference(load_scenario(str(scenario)), "smes-ablf", "ntsmo").record
+    assert [s["surface"] for s in metrics["segments"]] == list(SURFACES)
     for name, array in reference.numeric_arrays().items():
         np.testing.assert_array_equal(getattr(record, name), array, err_msg=name)
     assert metrics["segments"] == json.loads(json.dumps(compute_metrics(record, 0.01)["segments"]))
