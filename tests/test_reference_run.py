@@ -1,4 +1,5 @@
-"""The paper scenario in-process: the acceptance figures, from the runner's own output; and the reference mode of the orchestrator end to end."""
+"""The paper scenario in-process: the acceptance figures, from the runner's own output; and
+the orchestrator's reference mode end to end."""
 
 import dataclasses
 import json
