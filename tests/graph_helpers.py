@@ -35,17 +35,21 @@ def read_domain(process: subprocess.Popen) -> int:
     return int(found.group(1))
 
 
-def shortened_paper(path: Path, duration: float) -> Path:
-    """A copy of the paper scenario that runs for `duration` seconds."""
-    return shortened_scenario("paper", path, duration)
+def shortened_paper(path: Path, duration: float, surfaces: dict[float, str] | None = None) -> Path:
+    """A copy of the paper scenario that runs for `duration` seconds; `surfaces` (start [s] ->
+    surface) replaces its schedule if given."""
+    return shortened_scenario("paper", path, duration, surfaces=surfaces)
 
 
-def shortened_scenario(name: str, path: Path, duration: float, locomotive: dict | None = None) -> Path:
+def shortened_scenario(name: str, path: Path, duration: float, locomotive: dict | None = None,
+                       surfaces: dict[float, str] | None = None) -> Path:
     """A copy of built-in scenario `name` that runs for `duration` seconds, with the `locomotive`
-    values changed (e.g. {"axle_count": 2})."""
+    values changed (e.g. {"axle_count": 2}) and the schedule `surfaces` (start [s] -> surface,
+    on every axle) if given."""
     document = yaml.safe_load((SCENARIO_DIR / f"{name}.yaml").read_text())
     document["duration"] = duration
-    document["schedule"] = [c for c in document["schedule"] if c["start"] < duration]
+    document["schedule"] = ([{"start": float(start), "surface": surface} for start, surface in surfaces.items()]
+                            if surfaces else [c for c in document["schedule"] if c["start"] < duration])
     document["locomotive"].update(locomotive or {})
     path.write_text(yaml.safe_dump(document))
     return path

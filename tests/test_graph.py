@@ -63,10 +63,7 @@ def test_two_process_graphs_at_once_both_equal_the_reference(tmp_path):
     """smes-ablf and dac, one process per node, at the same time, each in its own domain, over the
     paper's dry rail and a switch to wet, brought forward to 1.5 s of a 3 s run (the composed
     graphs run the paper's whole 15 s)."""
-    scenario = shortened_paper(tmp_path / "three.yaml", 3.0)
-    document = yaml.safe_load(scenario.read_text())
-    document["schedule"] = [{"start": 0.0, "surface": "dry"}, {"start": 1.5, "surface": "wet"}]
-    scenario.write_text(yaml.safe_dump(document))
+    scenario = shortened_paper(tmp_path / "three.yaml", 3.0, {0.0: "dry", 1.5: "wet"})
     runs = {stack: start_run(tmp_path / stack, "--mode", "processes", "--stack", stack, "--scenario", str(scenario))
             for stack in ("smes-ablf", "dac")}
     try:

@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pytest
-import yaml
 from conftest import reference_run
 from graph_helpers import shortened_paper
 
@@ -77,10 +76,7 @@ def test_baselines_run_and_stay_finite(paper, stack, observer):
 def test_cli_writes_timeseries_and_metrics(tmp_path, capsys):
     """The orchestrator's reference mode end to end (bag, analysis, figures) on the paper's three
     surfaces, one second each (the whole 15 s run is checked above, in process)."""
-    scenario = shortened_paper(tmp_path / "three.yaml", 3.0)
-    document = yaml.safe_load(scenario.read_text())
-    document["schedule"] = [{"start": float(start), "surface": surface} for start, surface in enumerate(SURFACES)]
-    scenario.write_text(yaml.safe_dump(document))
+    scenario = shortened_paper(tmp_path / "three.yaml", 3.0, dict(enumerate(SURFACES)))
     out = tmp_path / "run"
     assert main(["--mode", "reference", "--scenario", str(scenario), "--stack", "smes-ablf", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
