@@ -4,8 +4,10 @@
 
 The node is named after its role (observer, seeker, controller, or a plug-in's) in its axle's
 namespace. Each control step it joins one message of every signal its algorithm reads (by the
-step of their stamps), steps the core with the quantities it names, and publishes its output
-signal stamped with the same step.
+step of their stamps), as the run's wiring has them: a signal the scenario holds constant (the
+demand without a schedule, Scenario.constant_signals) has no topic, and its quantities keep their
+constant values. It steps the core with the quantities it names and publishes its output signal
+stamped with the same step.
 
 It publishes its first output only when no reader would miss it (the ROS graph shows it,
 hhel_msgs_py.graph): every node the stack has read that output has subscribed to it (but a node
@@ -34,7 +36,7 @@ from hhel_msgs_py.node import HhelNode, node_main, run_node
 from hhel_msgs_py.parameters import CONTROL_RATE, Entry, Parameter, Section
 from hhel_msgs_py.usage import HELP, read_command_line
 from hhel_spec.build import build_core
-from hhel_spec.registry import WiredNode, registry, step_parameters
+from hhel_spec.registry import registry, step_parameters
 from hhel_spec.scenario import Scenario
 
 START_CHECK_PERIOD = 0.02
@@ -96,10 +98,9 @@ class AlgorithmNode(HhelNode):
         self.start_guard = self.create_timer(START_CHECK_PERIOD, self.check_start, clock=self.steady)
 
     def connect(self, algorithm: Algorithm) -> tuple[str, tuple[str, ...]]:
-        """Build the core of `algorithm` and the readers of its inputs: (the output topic, the
-        input topics), named as the node resolves them."""
-        self.node = WiredNode(self.role, algorithm, tuple(registry().signal(s, self.kind) for s in algorithm.inputs),
-                              registry().signal(algorithm.output, self.kind))
+        """Build the core of `algorithm` (the wiring's node of this role) and the readers of its
+        inputs: (the output topic, the input topics), named as the node resolves them."""
+        self.node = self.wiring.node(self.role)
         scenario = self.scenario
         self.axle = contract.axle_of_namespace(self.get_namespace())
         self.speed_per_motor_speed = scenario.locomotive.speed_per_motor_speed
@@ -156,8 +157,8 @@ class AlgorithmNode(HhelNode):
 
     def answer(self, step: int, messages: dict[str, bytes]) -> bytes:
         """The output message of step k: the core stepped on the quantities of `messages` (input
-        topic -> serialized message)."""
-        values: dict[str, float] = {}
+        topic -> serialized message) and the run's constants."""
+        values = dict(self.node.constants)
         for topic, quantities, read in self.readers:
             values.update(zip(quantities, read(messages[topic])))
         if self.derive_creep_speed:

@@ -357,9 +357,11 @@ class HhelNode(Node):
 
     @classmethod
     def graph_wiring(cls, values: dict[str, Any], scenario: Scenario) -> Wiring:
-        """The graph's stack as a node of this class with these parameter values runs in it (with
-        the scenario's sander, if it has sanders)."""
-        return with_sanders(scenario, registry().wiring(values["stack"], cls.kind_overrides(values)))
+        """The graph's stack as a node of this class with these parameter values runs in it, in a
+        run of `scenario` (its constant signals, Scenario.constant_signals, in no topic; with the
+        scenario's sander, if it has sanders)."""
+        return with_sanders(scenario, registry().wiring(values["stack"], cls.kind_overrides(values),
+                                                        scenario.constant_signals))
 
     @classmethod
     def kind_overrides(cls, values: dict[str, Any]) -> dict[str, str]:

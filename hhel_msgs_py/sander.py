@@ -70,7 +70,8 @@ class SanderNode(AlgorithmNode):
     @classmethod
     def graph_wiring(cls, values: dict[str, Any], scenario: Scenario) -> Wiring:
         """The graph's stack with this node's sander kind."""
-        return with_sanders(scenario, registry().wiring(values["stack"], cls.kind_overrides(values)), values["kind"])
+        return with_sanders(scenario, registry().wiring(values["stack"], cls.kind_overrides(values),
+                                                        scenario.constant_signals), values["kind"])
 
     @classmethod
     def topics(cls, namespace: str, values: dict, scenario: Scenario) -> tuple[list[str], list[str]]:

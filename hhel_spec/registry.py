@@ -7,7 +7,10 @@ that runs it: the order in which the reference runner steps an axle's cores, the
 graph and the topics between them (hhel_msgs_py.contract.topology), what the plant waits for,
 the parameters of each node and the parameters file. A scenario with sanders adds one node per
 locomotive, its sander (role `sander`, the kind its `sanding.kind` names; Registry.with_sander),
-which reads the plant's signals of every axle and writes the bogies' sand_cmd.
+which reads the plant's signals of every axle and writes the bogies' sand_cmd. A run's wiring
+also holds the plant's signals that its scenario keeps constant (Scenario.constant_signals: the
+demand without a schedule) as constants: no node reads them as signals, each step gets their
+values.
 
 An unknown kind, role or stack, a stack whose signals do not connect, or two plug-ins declaring
 the same name raise RegistryError naming what is known, before anything runs.
@@ -21,7 +24,7 @@ import graphlib
 import importlib
 import inspect
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 
 from hhel_core.plugin import ENTRY_POINT_GROUP, Algorithm, Stack
@@ -47,7 +50,11 @@ class WiredNode:
     role: str
     algorithm: Algorithm
     inputs: tuple[Signal, ...]
+    """The signals it joins each step: what its algorithm reads, but the run's constants."""
     output: Signal
+    constants: dict[str, float] = field(default_factory=dict)
+    """Quantity -> value of each signal its algorithm reads that the run holds constant (not an
+    input: no topic carries it)."""
 
 
 @dataclass(frozen=True)
@@ -71,7 +78,9 @@ class Wiring:
     consumers: dict[str, tuple[str, ...]]
     """signal -> roles reading it."""
     signals: dict[str, Signal]
-    """Every signal of the wiring by name."""
+    """Every signal of the wiring by name (the run's constants not among them)."""
+    constants: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    """Plant signal -> its quantities' values, for each signal the run holds constant."""
     sander: SanderWiring | None = None
     """The locomotive's sander (Registry.with_sander), None in a scenario without sanders."""
 
@@ -153,15 +162,19 @@ class Registry:
             raise RegistryError(f"{used_by}: unknown signal {name!r}; known: {', '.join(self.signals)}")
         return self.signals[name]
 
-    def wiring(self, stack: str, overrides: Mapping[str, str] | None = None) -> Wiring:
+    def wiring(self, stack: str, overrides: Mapping[str, str] | None = None,
+               constants: Mapping[str, tuple[float, ...]] | None = None) -> Wiring:
         """Stack `stack` with the kinds of some roles replaced (`overrides`: role -> kind, e.g.
-        {'observer': 'fdso'}), checked: every kind exists in its role, every signal read is
-        written by the plant or exactly one node, one node writes the torque command, and no
-        node waits on itself."""
+        {'observer': 'fdso'}) in a run whose scenario holds the plant's signals `constants`
+        constant (signal -> its quantities' values, Scenario.constant_signals; none: every
+        plant signal is in the graph), checked: every kind exists in its role, every signal
+        read is written by the plant or exactly one node, one node writes the torque command,
+        and no node waits on itself."""
         declared = self.stack(stack)
         unknown = sorted(set(overrides or {}) - set(declared.roles))
         if unknown:
             raise RegistryError(f"stack {stack} has no role {unknown[0]!r} (roles: {', '.join(declared.roles)})")
+        held = self._constants(constants or {})
         roles = {**declared.roles, **(overrides or {})}
         if SANDER in roles:
             raise RegistryError(f"stack {stack}: role {SANDER} is the locomotive's, not an axle's (one node per "
@@ -172,9 +185,8 @@ class Registry:
             where = f"algorithm {kind} (stack {stack})"
             if algorithm.output == SAND_COMMAND:
                 raise RegistryError(f"{where}: writes {SAND_COMMAND}, which only a {SANDER} writes")
-            nodes[role] = WiredNode(role, algorithm, tuple(self.signal(s, where) for s in algorithm.inputs),
-                                    self.signal(algorithm.output, where))
-        producers = dict.fromkeys(PLANT_SIGNALS, PLANT)
+            nodes[role] = self._wired(role, algorithm, where, held)
+        producers = dict.fromkeys((s for s in PLANT_SIGNALS if s not in held), PLANT)
         for role, node in nodes.items():
             if node.output.name in producers:
                 raise RegistryError(f"stack {stack}: {node.output.name} is written by both "
@@ -197,8 +209,30 @@ class Registry:
             raise RegistryError(f"stack {stack}: its nodes wait on each other within a step: {error.args[1]}") from None
         signals = {name: self.signals[name] for name in producers}
         return Wiring(stack, tuple(nodes[role] for role in ordered), producers,
-                      {s: tuple(r) for s, r in consumers.items()}, signals)
+                      {s: tuple(r) for s, r in consumers.items()}, signals, held)
 
+    def _wired(self, role: str, algorithm: Algorithm, where: str,
+               held: Mapping[str, tuple[float, ...]]) -> WiredNode:
+        """The node of `role` running `algorithm`: the signals it reads split into its inputs and
+        the run's constants (`held`)."""
+        reads = tuple(self.signal(s, where) for s in algorithm.inputs)
+        return WiredNode(role, algorithm, tuple(s for s in reads if s.name not in held),
+                         self.signal(algorithm.output, where),
+                         {q: v for s in reads if s.name in held for q, v in zip(s.quantities, held[s.name])})
+
+    def _constants(self, constants: Mapping[str, tuple[float, ...]]) -> dict[str, tuple[float, ...]]:
+        """`constants` checked: each a plant signal, with one value per quantity."""
+        held = {}
+        for name, values in constants.items():
+            if name not in PLANT_SIGNALS:
+                raise RegistryError(f"constant signal {name!r}: only the plant's signals can be held constant "
+                                    f"({', '.join(PLANT_SIGNALS)})")
+            signal = self.signals[name]
+            if len(values) != len(signal.quantities):
+                raise RegistryError(f"constant signal {name}: {len(values)} values for its quantities "
+                                    f"{', '.join(signal.quantities)}")
+            held[name] = tuple(float(v) for v in values)
+        return held
 
     def with_sander(self, wiring: Wiring, kind: str, axle_count: int) -> Wiring:
         """`wiring` with the locomotive's sander of `kind` reading the plant's signals of axles
@@ -212,15 +246,15 @@ class Registry:
         if foreign:
             raise RegistryError(f"{where}: reads {foreign[0]}; a sander reads only what the plant measures "
                                 f"({', '.join(PLANT_SIGNALS)})")
-        node = WiredNode(SANDER, algorithm, tuple(self.signal(name, where) for name in algorithm.inputs),
-                         self.signal(algorithm.output, where))
+        node = self._wired(SANDER, algorithm, where, wiring.constants)
         return dataclasses.replace(wiring, sander=SanderWiring(node, tuple(range(1, axle_count + 1))))
 
 
 def step_parameters(core: object, node: WiredNode) -> tuple[str, ...]:
     """The quantities `core.step` takes by name, each checked to come from what `node` reads
-    (its input signals' quantities, or a derived quantity whose sources they carry)."""
-    available = {q for signal in node.inputs for q in signal.quantities}
+    (its input signals' quantities, the run's constants, or a derived quantity whose sources
+    they carry)."""
+    available = {q for signal in node.inputs for q in signal.quantities} | set(node.constants)
     available |= {name for name, sources in DERIVED.items() if set(sources) <= available}
     names = []
     for name, parameter in inspect.signature(core.step).parameters.items():

@@ -129,16 +129,18 @@ def record_step(record: RunRecord, k: int, plant: Locomotive, truth: Truth, outp
     return commands
 
 
-def stack_wiring(stack: str, observer: str | None = None, overrides: Mapping[str, str] | None = None) -> Wiring:
-    """The wiring of `stack`, its observer replaced by `observer` and other roles by `overrides`."""
+def stack_wiring(scenario: Scenario, stack: str, observer: str | None = None,
+                 overrides: Mapping[str, str] | None = None) -> Wiring:
+    """The wiring of `stack` in a run of `scenario` (its constant signals held), its observer
+    replaced by `observer` and other roles by `overrides`."""
     changes = {**({"observer": observer} if observer else {}), **(overrides or {})}
-    return registry().wiring(stack, changes)
+    return registry().wiring(stack, changes, scenario.constant_signals)
 
 
 def scenario_wiring(scenario: Scenario, stack: str, observer: str | None = None,
                     overrides: Mapping[str, str] | None = None) -> Wiring:
     """stack_wiring with the scenario's sander, if it has sanders."""
-    return with_sanders(scenario, stack_wiring(stack, observer, overrides))
+    return with_sanders(scenario, stack_wiring(scenario, stack, observer, overrides))
 
 
 def run_reference(
