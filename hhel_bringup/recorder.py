@@ -33,7 +33,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import yaml
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
@@ -117,6 +117,17 @@ class RecorderNode(HhelNode):
         self.timings: dict[str, dict] = {}
         """/hhel/timing (a consist's /locoN/hhel/timing too) by topic: the refused commands."""
         self.discovery = self.create_timer(DISCOVERY_PERIOD, self.discover, clock=self.steady)
+
+    def step_reader_qos(self) -> QoSProfile:
+        """STEP_QOS as deep as the run is long: the recorder is no part of the lock-step (the
+        plant does not wait for it) and can fall behind by any number of steps. A starved
+        recorder process fell over 1000 steps behind in a 1 s run of processes mode on a loaded
+        machine, and a history of STEP_QOS_DEPTH lost step 0 of 13 topics. Holding every step of
+        the run, its history never drops one; it grows only with the lag (20 subscriptions of
+        depth 600 001 took 1.6 MB more than of depth 1000)."""
+        return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                          history=HistoryPolicy.KEEP_LAST,
+                          depth=max(contract.STEP_QOS_DEPTH, self.scenario.step_count + 1))
 
     def step_writer(self, topic: str) -> Callable[[bytes], None]:
         """The callback of a per-step topic: each message written at the sim time of its stamp

@@ -296,10 +296,15 @@ class HhelNode(Node):
         the publisher is known, it is matched at once on its own side, before the publisher can
         count it."""
         for topic in [topic for topic in self._unsubscribed if self.count_publishers(topic) > 0]:
-            self._subscribe(topic, self._unsubscribed.pop(topic), STEP_QOS)
+            self._subscribe(topic, self._unsubscribed.pop(topic), self.step_reader_qos())
         if not self._unsubscribed and self._subscribe_timer is not None:
             self.destroy_timer(self._subscribe_timer)
             self._subscribe_timer = None
+
+    def step_reader_qos(self) -> QoSProfile:
+        """QoS of this node's per-step subscriptions: STEP_QOS (a node of the lock-step is at most
+        a step behind the plant, which waits for it)."""
+        return STEP_QOS
 
     def subscribed_topics(self) -> set[str]:
         """The contract topics this node subscribes to, or will once their publisher shows."""
@@ -470,13 +475,16 @@ def run_node(node_class: type[HhelNode], args: list[str] | None = None) -> int:
     """`python -m hhel_<pkg>` entry: init, say in which domain the node started (the first thing
     to check when nodes started by hand do not see each other), spin on an EventsExecutor until
     the node is done or SIGINT / SIGTERM arrives, report what was published; the exit code (0
-    when stopped). With
-    -h or --help: print the node's help instead, creating no ROS context (hhel_msgs_py.usage)."""
+    when stopped). With -h or --help: print the node's help instead, creating no ROS context
+    (hhel_msgs_py.usage). SIGINT and SIGTERM stay caught until the process ends: a second SIGINT
+    (a user's second Ctrl-C, or the orchestrator's and the terminal's) raising KeyboardInterrupt
+    while rclpy's objects are destroyed aborts the process (pybind11's terminate)."""
     args = args if args is not None else sys.argv
     if wants_help(args):
         return print_help(node_class, args)
     stop: list[int] = []
-    previous = {s: signal.signal(s, lambda signum, frame: stop.append(signum)) for s in (signal.SIGINT, signal.SIGTERM)}
+    for s in (signal.SIGINT, signal.SIGTERM):  # kept to the process's end: see the docstring
+        signal.signal(s, lambda signum, frame: stop.append(signum))
     use_profile()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
@@ -500,5 +508,3 @@ def run_node(node_class: type[HhelNode], args: list[str] | None = None) -> int:
             node.report()
             node.destroy_node()
         rclpy.try_shutdown()
-        for s, handler in previous.items():
-            signal.signal(s, handler)

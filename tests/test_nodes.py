@@ -4,16 +4,21 @@ what a node declares and subscribes to is what its --help says (one table serves
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import pytest
 import rclpy
 from graph_helpers import CONFIG
+from rclpy.duration import Duration
+from rclpy.experimental import EventsExecutor
 
 from hhel_bringup.isolation import isolated_environment, reserve_domain_id
 from hhel_bringup.recorder import RecorderNode
 from hhel_msgs_py import contract
 from hhel_msgs_py.algorithm import AlgorithmNode
-from hhel_msgs_py.node import StepInputs
+from hhel_msgs_py.cdr import CDR_MESSAGES
+from hhel_msgs_py.echo import message_class
+from hhel_msgs_py.node import STEP_QOS, StepInputs
 from hhel_msgs_py.parameters import rows
 from hhel_msgs_py.sander import SanderNode
 from hhel_plant.node import PlantNode
@@ -155,3 +160,34 @@ def test_the_demand_is_published_and_read_only_with_a_demand_schedule(context, s
     finally:
         seeker.destroy_node()
         plant.destroy_node()
+
+
+def test_a_recorder_far_behind_the_graph_loses_no_step(context, tmp_path):
+    """The recorder is no part of the lock-step: its executor can fall behind by more steps than
+    STEP_QOS_DEPTH (a starved process) and still writes every message it was sent."""
+    recorder = RecorderNode(["--ros-args", "-p", f"bag:={tmp_path / 'bag'}"], context)
+    publishing = rclpy.Context()
+    rclpy.init(context=publishing, domain_id=context.get_domain_id())
+    plant = rclpy.create_node("plant", context=publishing)
+    clock = plant.create_publisher(message_class(contract.message_type(contract.CLOCK)), contract.CLOCK, STEP_QOS)
+    executor = EventsExecutor(context=context)
+    executor.add_node(recorder)
+    try:
+        deadline = time.monotonic() + 30.0
+        while (recorder.matched_publishers(contract.CLOCK) == 0 or clock.get_subscription_count() == 0) \
+                and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        rate, steps = 1000.0, contract.STEP_QOS_DEPTH + 500
+        for step in range(steps):  # the recorder's executor takes none meanwhile
+            clock.publish(CDR_MESSAGES.clock(step, rate))
+        assert clock.wait_for_all_acked(Duration(seconds=10.0))
+        deadline = time.monotonic() + 30.0
+        while recorder.bag.count(contract.CLOCK) < steps and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert recorder.bag.count(contract.CLOCK) == steps
+    finally:
+        recorder.close_bag()
+        executor.shutdown()
+        recorder.destroy_node()
+        plant.destroy_node()
+        rclpy.try_shutdown(context=publishing)
