@@ -86,6 +86,8 @@ class LoadedRuns:
     """The graph runs made at once on a loaded machine (loaded_runs): output folder by (mode, stack)."""
 
     outputs: dict[tuple[str, str], Path]
+    composed_scenario: Path
+    """The shortened scenario of the composed runs (the paper's three rails, 2 s each)."""
     processes_scenario: Path
     """The shortened scenario of the processes-mode runs."""
     results: dict[tuple[str, str], tuple[int, str, str]]
@@ -98,17 +100,20 @@ STRESS = "import os\nos.nice(10)\nwhile True:\n    pass\n"
 
 @pytest.fixture(scope="session")
 def loaded_runs(tmp_path_factory) -> LoadedRuns:
-    """A busy machine, as a user running several studies at once has: the paper scenario through
-    the composed graph with smes-ablf and with dac (the whole 15 s), the same two stacks one
-    process per node over 3 s on 4 axles (dry, and the switch to wet brought forward to 1.5 s),
-    all four at once, each in its own domain, beside a busy loop per core (and whatever the other
-    test worker runs). In lock-step none of this may change a number (tests/test_graph.py checks
-    each run against the reference bit for bit)."""
+    """A busy machine, as a user running several studies at once has: the paper's locomotive
+    through the composed graph with smes-ablf and with dac over its three rails brought forward
+    (dry, wet at 2 s, snow at 4 s, 6 s in all: every switch of the paper's 15 s and a third of
+    its 660 k messages, which the bag tests read), the same two stacks one process per node over
+    2 s on 4 axles (dry, and the switch to wet brought forward to 1 s), all four at once, each
+    in its own domain, beside a busy loop per core (and whatever the other test worker runs). In
+    lock-step none of this may change a number (tests/test_graph.py checks each run against the
+    reference bit for bit)."""
     out = tmp_path_factory.mktemp("loaded")
-    short = shortened_scenario("paper", out / "three.yaml", 3.0, {"axle_count": 4}, {0.0: "dry", 1.5: "wet"})
+    rails = shortened_scenario("paper", out / "rails.yaml", 6.0, None, {0.0: "dry", 2.0: "wet", 4.0: "snow"})
+    short = shortened_scenario("paper", out / "two.yaml", 2.0, {"axle_count": 4}, {0.0: "dry", 1.0: "wet"})
     stress = [subprocess.Popen([sys.executable, "-c", STRESS]) for _ in range(os.cpu_count() or 2)]
     runs = {(mode, stack): start_run(out / f"{mode}-{stack}", "--mode", mode, "--stack", stack,
-                                     *(("--scenario", str(short)) if mode == "processes" else ()))
+                                     "--scenario", str(short if mode == "processes" else rails))
             for mode in ("composed", "processes") for stack in ("smes-ablf", "dac")}
     try:
         with ThreadPoolExecutor(len(runs)) as pool:  # every pipe read at once: none fills and blocks its run
@@ -120,13 +125,25 @@ def loaded_runs(tmp_path_factory) -> LoadedRuns:
         for process in runs.values():
             if process.poll() is None:
                 os.killpg(process.pid, signal.SIGKILL)
-    return LoadedRuns({key: out / f"{key[0]}-{key[1]}" for key in runs}, short,
+    return LoadedRuns({key: out / f"{key[0]}-{key[1]}" for key in runs}, rails, short,
                       {key: (runs[key].returncode, *results[key]) for key in runs})
 
 
 @pytest.fixture(scope="session")
+def rails(loaded_runs) -> Scenario:
+    """The scenario of the composed runs of loaded_runs (the paper's three rails in 6 s)."""
+    return load_scenario(str(loaded_runs.composed_scenario))
+
+
+@pytest.fixture(scope="session")
+def rails_reference(rails):
+    """stack -> the reference run of the composed runs' scenario (with NTSMO), each made once."""
+    return functools.cache(lambda stack: run_reference(rails, stack, "ntsmo"))
+
+
+@pytest.fixture(scope="session")
 def composed_runs(loaded_runs) -> dict[str, Path]:
-    """The paper scenario through the composed graph (loaded_runs): stack -> output folder
+    """The paper's three rails through the composed graph (loaded_runs): stack -> output folder
     (bag/, timeseries.csv, metrics.json, ...), each run checked to have succeeded."""
     for stack in ("smes-ablf", "dac"):
         code, _, err = loaded_runs.results[("composed", stack)]

@@ -1,5 +1,6 @@
-"""Recorded bags of the paper scenario: the graph's equal the reference's, nothing is lost, and
-two independent readers (rosbags, mcap + mcap-ros2-support) agree with the metadata."""
+"""Recorded bags of the paper's three rails (conftest.loaded_runs): the graph's equal the
+reference's, nothing is lost, and two independent readers (rosbags, mcap + mcap-ros2-support)
+agree with the metadata."""
 
 from __future__ import annotations
 
@@ -10,7 +11,6 @@ from pathlib import Path
 import pytest
 import yaml
 from bag_helpers import assert_same_run
-from conftest import reference_run
 from graph_helpers import canonical, graph_only
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -43,28 +43,28 @@ def assert_close(graph, reference, path="metrics", tolerance=1e-9):
 
 
 @pytest.mark.parametrize("stack", ["smes-ablf", "dac"])
-def test_metrics_from_the_graphs_bag_equal_the_reference(composed_runs, paper, stack):
+def test_metrics_from_the_graphs_bag_equal_the_reference(composed_runs, rails, rails_reference, stack):
     analysed = analyse_bag(composed_runs[stack] / "bag")
-    reference = compute_metrics(reference_run(stack, "ntsmo").record, paper.gains["ablf"].kb)
-    assert len(analysed.run.record.time) == paper.step_count
+    reference = compute_metrics(rails_reference(stack).record, rails.gains["ablf"].kb)
+    assert len(analysed.run.record.time) == rails.step_count
     metrics = {key: value for key, value in analysed.metrics.items() if key != "config"}
     assert_close(metrics, reference)
     assert analysed.metrics["config"]["outcome"] == "finished"
 
 
 @pytest.mark.parametrize("stack", ["smes-ablf", "dac"])
-def test_nothing_is_lost(composed_runs, paper, stack):
+def test_nothing_is_lost(composed_runs, rails, stack):
     summary = bag_summary(composed_runs[stack] / "bag")
     published = summary.published()
     recorded = {topic: entry.count for topic, entry in summary.topics.items()}
-    wiring = stack_wiring(paper, stack)
+    wiring = stack_wiring(rails, stack)
     nodes = contract.graph_nodes(wiring, tuple(range(1, 9)), record=True)
     assert published == {topic: n for topic, n in recorded.items() if topic != contract.PUBLISHED}
     assert recorded[contract.PUBLISHED] == len(nodes) - 1  # every node but the recorder reports
     per_step = {edge.topic for edge in contract.topology(wiring, tuple(range(1, 9)), True)} - {contract.DIAGNOSTICS}
     assert contract.DEMAND not in recorded  # the paper's demand is +1 throughout: no part of the graph
     for topic in per_step:  # steps 0..N: the state at t_N and its commands are published too
-        assert recorded[topic] == paper.step_count + 1, topic
+        assert recorded[topic] == rails.step_count + 1, topic
 
 
 def read_with_rosbags(bag: Path) -> tuple[Counter, dict]:
@@ -119,9 +119,9 @@ def test_the_graphs_bag_decodes_in_bulk_as_rosbags_reads_it(composed_runs):
     assert_same_run(composed_runs["smes-ablf"] / "bag")
 
 
-def test_graph_and_reference_bags_hold_the_same_messages(composed_runs, paper, tmp_path):
+def test_graph_and_reference_bags_hold_the_same_messages(composed_runs, rails, tmp_path):
     reference_bag = tmp_path / "reference"
-    run_reference_bag(paper, "smes-ablf", "ntsmo", reference_bag)
+    run_reference_bag(rails, "smes-ablf", "ntsmo", reference_bag)
     graph_summary, reference_summary = bag_summary(composed_runs["smes-ablf"] / "bag"), bag_summary(reference_bag)
     assert {t: s.type_name for t, s in graph_summary.topics.items() if t not in graph_only()} == {
         t: s.type_name for t, s in reference_summary.topics.items()}

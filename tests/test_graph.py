@@ -51,10 +51,10 @@ def assert_equals_reference(out, stack, scenario=None):
 
 
 @pytest.mark.parametrize("stack", ["smes-ablf", "dac"])
-def test_composed_graph_equals_the_reference(composed_runs, stack):
-    """Both stacks ran at the same time, each in its own domain, beside the processes-mode graphs
-    and a busy loop per core (conftest.loaded_runs)."""
-    assert_equals_reference(composed_runs[stack], stack)
+def test_composed_graph_equals_the_reference(loaded_runs, composed_runs, stack):
+    """Both stacks ran over the paper's three rails at the same time, each in its own domain,
+    beside the processes-mode graphs and a busy loop per core (conftest.loaded_runs)."""
+    assert_equals_reference(composed_runs[stack], stack, loaded_runs.composed_scenario)
     metrics = json.loads((composed_runs[stack] / "metrics.json").read_text())
     assert metrics["config"]["mode"] == "composed" and metrics["config"]["outcome"] == "finished"
     assert metrics["config"]["lost"] == {}
@@ -63,7 +63,7 @@ def test_composed_graph_equals_the_reference(composed_runs, stack):
 @pytest.mark.parametrize("stack", ["smes-ablf", "dac"])
 def test_process_graphs_on_a_loaded_machine_equal_the_reference(loaded_runs, stack):
     """smes-ablf and dac, one process per node, over the paper's dry rail and a switch to wet
-    brought forward to 1.5 s of a 3 s run on 4 axles, while the composed graphs and a busy loop per core
+    brought forward to 1 s of a 2 s run on 4 axles, while the composed graphs and a busy loop per core
     load the machine (conftest.loaded_runs): lateness changes nothing in lock-step."""
     code, out, err = loaded_runs.results[("processes", stack)]
     assert code == 0, err
