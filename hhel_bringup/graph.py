@@ -266,9 +266,10 @@ def graph_specs(scenario: Scenario, wiring: Wiring, axles: tuple[int, ...], opti
     for number in numbers:
         for axle in axles:
             for role, kind in kinds.items():
-                specs.append(spec(role, contract.axle_namespace(axle, number), (("kind", kind),)))
+                specs.append(spec(role, contract.axle_namespace(axle, number),
+                                  (("kind", kind), ("realtime", options.realtime))))
     if wiring.sander is not None:
-        sander = (("kind", wiring.sander.node.algorithm.kind),)
+        sander = (("kind", wiring.sander.node.algorithm.kind), ("realtime", options.realtime))
         specs += [spec(SANDER, contract.sander_namespace(number), sander) for number in numbers]
     return specs
 

@@ -31,7 +31,7 @@ from hhel_msgs_py import cdr, contract
 from hhel_msgs_py.convert import signal_message
 from hhel_msgs_py.graph import Settling, describe
 from hhel_msgs_py.node import HhelNode, node_main, run_node
-from hhel_msgs_py.parameters import CONTROL_RATE, Entry, Parameter, Section
+from hhel_msgs_py.parameters import CONTROL_RATE, REALTIME, Entry, Parameter, Section
 from hhel_msgs_py.usage import HELP, read_command_line
 from hhel_spec.build import build_core
 from hhel_spec.registry import WiredNode, registry, step_parameters
@@ -61,8 +61,9 @@ class AlgorithmNode(HhelNode):
 
     @classmethod
     def parameters(cls, scenario: Scenario, leading: dict) -> list[Entry]:
-        """The control rate, the nominal drive and the gains of its kind."""
-        return super().parameters(scenario, leading) + [CONTROL_RATE, Section("locomotive"), Section(leading["kind"])]
+        """The control rate, real time or not, the nominal drive and the gains of its kind."""
+        return super().parameters(scenario, leading) + [CONTROL_RATE, REALTIME, Section("locomotive"),
+                                                        Section(leading["kind"])]
 
     @classmethod
     def kind_overrides(cls, values: dict) -> dict[str, str]:

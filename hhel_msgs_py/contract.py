@@ -67,6 +67,10 @@ from hhel_spec.scenario import locomotive_numbers as locomotives
 
 STEP_QOS_DEPTH = 1000
 """History of every per-step topic: reliable, volatile, keep last 1000 (one second at 1 kHz)."""
+REALTIME_READER_DEPTH = 1
+"""History of the plant's and the algorithm nodes' readers of the per-step topics in real time:
+keep last 1, so a node that fell behind takes the newest step, not a backlog of stale ones (its
+writers and the recorder's readers keep STEP_QOS_DEPTH)."""
 LATCHED_QOS_DEPTH = 100
 """History of the transient-local topics /hhel/scenario, /hhel/status, /hhel/published, /hhel/timing and /hhel/faults."""
 

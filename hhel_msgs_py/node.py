@@ -7,6 +7,8 @@ A node subclasses HhelNode and only converts: messages -> core `step` -> message
   declared as `section.field` with its docstring as description, so `--ros-args -p
   ntsmo.eta1:=0.003` or `--params-file` override the scenario file.
 - QoS: per-step topics are reliable, volatile, keep last STEP_QOS_DEPTH; /hhel/* are latched.
+  In real time (parameter `realtime`, plant and algorithm nodes) a node's readers of the per-step
+  topics keep the newest message only (REALTIME_STEP_QOS): behind, it skips to the newest step.
 - Consist: a node in namespace /locoN (a plant) or /locoN/axleM belongs to locomotive N; the
   absolute topics of a locomotive it names as a single locomotive would (/locomotive/velocity,
   /axleM/motor_state, /diagnostics) resolve under /locoN (contract.in_locomotive).
@@ -73,6 +75,12 @@ STEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=contract.STEP_QOS_DEPTH,
 )
+REALTIME_STEP_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=contract.REALTIME_READER_DEPTH,
+)
 LATCHED_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -111,22 +119,29 @@ def kinds_text(kinds: dict[str, str]) -> str:
 
 class StepInputs:
     """Joins one message per input topic for each control step, then calls back in step order;
-    steps older than a completed one are dropped (inputs arrive in step order on each topic)."""
+    steps older than a completed one are dropped (inputs arrive in step order on each topic).
+    With `skip_stale` (real time) a step that completes once an input of a later step is in is
+    dropped too: its answer would come after the plant has moved on."""
 
-    def __init__(self, names: tuple[str, ...], callback: Callable[[int, dict], None]) -> None:
+    def __init__(self, names: tuple[str, ...], callback: Callable[[int, dict], None], skip_stale: bool = False) -> None:
         self.names = names
         self.callback = callback
+        self.skip_stale = skip_stale
         self.pending: dict[int, dict] = {}
+        self.newest = -1
+        """The latest step any input has been seen of."""
 
     def add(self, name: str, step: int, message) -> None:
         """Store `message` of input `name` for `step`; fires when the step is complete."""
+        self.newest = max(self.newest, step)
         slot = self.pending.setdefault(step, {})
         slot[name] = message
         if len(slot) == len(self.names):
             del self.pending[step]
             for stale in [s for s in self.pending if s < step]:
-                del self.pending[stale]  # an input of it was lost with a dead publisher: it never completes
-            self.callback(step, slot)
+                del self.pending[stale]  # an input of it was lost with a dead publisher, or skipped
+            if not (self.skip_stale and step < self.newest):
+                self.callback(step, slot)
 
 
 class HhelNode(Node):
@@ -156,6 +171,10 @@ class HhelNode(Node):
         """The graph's stack as this node runs in it (an algorithm node: with its own kind)."""
         self.scenario = with_values(self.base_scenario, table, self.parameter_values)
         """The scenario with the parameters that override it."""
+        self.realtime = bool(self.parameter_values.get("realtime", False))
+        """The plant steps on the wall clock: per-step readers keep the newest message only, and
+        skipped steps do not restart the core."""
+        self.step_reader_qos = REALTIME_STEP_QOS if self.realtime else STEP_QOS
         self.locomotive_count = self.base_scenario.locomotive_count
         self.locomotive = contract.split_locomotive(self.get_namespace())[0]
         """N of namespace /locoN or /locoN/axleM (None outside a locomotive of a consist)."""
@@ -296,7 +315,7 @@ class HhelNode(Node):
         the publisher is known, it is matched at once on its own side, before the publisher can
         count it."""
         for topic in [topic for topic in self._unsubscribed if self.count_publishers(topic) > 0]:
-            self._subscribe(topic, self._unsubscribed.pop(topic), STEP_QOS)
+            self._subscribe(topic, self._unsubscribed.pop(topic), self.step_reader_qos)
         if not self._unsubscribed and self._subscribe_timer is not None:
             self.destroy_timer(self._subscribe_timer)
             self._subscribe_timer = None
@@ -329,9 +348,9 @@ class HhelNode(Node):
                 self.fail_safe = status.message.startswith(contract.FAIL_SAFE)
 
     def follow_step(self, step: int) -> None:
-        """Call with each step processed, in order: a gap in the steps, or the axle in fail-safe,
-        restarts the core."""
-        gap = self._last_step is not None and step != self._last_step + 1
+        """Call with each step processed, in order: a gap in the steps (in lock-step; in real time
+        a node behind skips steps), or the axle in fail-safe, restarts the core."""
+        gap = self._last_step is not None and step != self._last_step + 1 and not self.realtime
         if (gap or self.fail_safe) and self._core_factory is not None:
             if gap:
                 self.get_logger().warn(f"inputs resumed at step {step} after step {self._last_step}: core restarted")
@@ -346,7 +365,7 @@ class HhelNode(Node):
             (topic,) = topics
             self.step_subscription(topic, lambda data: callback(contract.step_of_cdr(data, rate), {topic: data}))
             return
-        join = StepInputs(topics, callback)
+        join = StepInputs(topics, callback, skip_stale=self.realtime)
         for topic in topics:
             self.step_subscription(topic, lambda data, t=topic: join.add(t, contract.step_of_cdr(data, rate), data))
 

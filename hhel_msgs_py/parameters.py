@@ -109,6 +109,8 @@ def scenario_value(name: str, description: str) -> Parameter:
 
 
 CONTROL_RATE = scenario_value("control_rate", "observer, seeker and controller rate [Hz]")
+REALTIME = Parameter("realtime", False, "the plant steps on the wall clock at the control rate (a late command: "
+                     "the last held); per-step readers keep the newest message only")
 AXLES = Parameter("axles", lambda scenario: list(range(1, scenario.locomotive.axle_count + 1)),
                   "axles with a controller (in a consist: on every locomotive)")
 

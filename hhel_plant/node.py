@@ -68,7 +68,7 @@ from hhel_core.signals import COMMAND, bogie_count
 from hhel_msgs_py import cdr, contract
 from hhel_msgs_py.graph import group_names
 from hhel_msgs_py.node import LATCHED_QOS
-from hhel_msgs_py.parameters import Entry, Parameter, Section
+from hhel_msgs_py.parameters import REALTIME, Entry, Parameter, Section
 from hhel_plant.failsafe import FailSafeSettings, fail_safe_torque
 from hhel_plant.health import DIAGNOSTICS_PERIOD, SKID_MARGIN, HealthMonitor
 from hhel_plant.outputs import plant_messages
@@ -95,7 +95,7 @@ class PlantNode(SteppingNode):
         """Real time or lock-step, fault handling, the health margins, the locomotive, its sensors
         and the fail-safe law."""
         return super().parameters(scenario, leading) + [
-            Parameter("realtime", False, "step on the wall clock at the control rate (a late command: the last held)"),
+            REALTIME,
             Parameter("command_timeout", 2.0, "real time: wall-clock time [s] without a command before an axle faults"),
             Parameter("fault_policy", "fail-safe", "on an axle fault: fail-safe torque on it, or stop the run",
                       FAULT_POLICIES),
@@ -125,7 +125,6 @@ class PlantNode(SteppingNode):
                              f"got {self.command_timeout}")
         self.fault_policy = values["fault_policy"]
         self.fail_safe_settings = values["fail_safe"]
-        self.realtime = values["realtime"]
         self.health = HealthMonitor(count, values["warn_creep_margin"], values["skid_creep_margin"],
                                     values["diagnostics_period"])
         self.consist = scenario.consist is not None

@@ -13,6 +13,7 @@ from graph_helpers import shortened_paper
 
 from hhel_analysis.bag_reader import read_messages
 from hhel_msgs_py import contract
+from hhel_plant.health import COUNTERS
 
 RUN_FIELDS = {"mode", "recorded", "wall_s", "simulated_s", "real_time_factor", "cpu_s", "peak_rss_mb", "steps_per_s",
               "step_p50_ms", "step_p99_ms", "step_mean_ms"}
@@ -66,14 +67,19 @@ def test_realtime_mode_holds_a_late_command_and_reports_it(tmp_path):
     commands = {contract.step_of(m, 1000.0): float(m.effort[0])
                 for m in messages[contract.axle_topic(1, contract.TORQUE_CMD)]}
     applied = [float(m.effort[0]) for m in messages[contract.axle_topic(1, contract.MOTOR_STATE)]]
-    held = 0
+    held = []
     for k in range(len(applied) - 1):  # over [t_k, t_k+1) the axle got its command of step k, or the last one again
         if applied[k + 1] != commands.get(k):
             assert applied[k + 1] == applied[k], f"step {k}: {applied[k + 1]} is neither the command nor the held one"
-            held += 1
-    # held counts only late commands that differ from the one before (at the torque limit they are equal)
-    assert held <= late[0] and (held > 0) == (late[0] > 1)
-    reported = [int({kv.key: kv.value for kv in s.values}["late_commands"])
-                for m in messages[contract.DIAGNOSTICS] for s in m.status if s.name == contract.drive_status_name(1)]
+            held.append(k)
+    assert bool(held) == (late[0] > 1)
+    reports = [(contract.step_of(m, 1000.0), {kv.key: int(kv.value) for kv in s.values if kv.key in COUNTERS})
+               for m in messages[contract.DIAGNOSTICS] for s in m.status if s.name == contract.drive_status_name(1)]
+    reported = [counts["late_commands"] for _, counts in reports]
     assert reported == sorted(reported) and reported[-1] <= late[0]
+    # a command not applied as sent over a period before the last report was late, clipped by the
+    # motor's limits (then the applied torque stays at the limit) or the axle was in fail-safe
+    last_step, counts = reports[-1]
+    explained = counts["late_commands"] + counts["saturated_periods"] + counts["fail_safe_periods"]
+    assert len([k for k in held if k < last_step]) <= explained
     assert np.all(np.isfinite(applied))

@@ -11,6 +11,7 @@ from graph_helpers import CONFIG
 
 from hhel_bringup.isolation import isolated_environment, reserve_domain_id
 from hhel_bringup.recorder import RecorderNode
+from hhel_msgs_py import contract
 from hhel_msgs_py.algorithm import AlgorithmNode
 from hhel_msgs_py.node import StepInputs
 from hhel_msgs_py.parameters import rows
@@ -94,6 +95,37 @@ def test_step_inputs_join_by_step_in_order():
     join.add("b", 0, "b0")
     join.add("b", 1, "b1")
     assert fired == [(0, {"a": "a0", "b": "b0"}), (1, {"a": "a1", "b": "b1"})]
+
+
+def test_in_real_time_a_step_completed_after_a_later_one_began_is_skipped():
+    fired = []
+    join = StepInputs(("a", "b"), lambda step, messages: fired.append(step), skip_stale=True)
+    join.add("a", 0, "a0")
+    join.add("b", 0, "b0")
+    join.add("a", 1, "a1")
+    join.add("a", 2, "a2")  # step 2 began before step 1 was complete: 1 is answered too late to count
+    join.add("b", 1, "b1")
+    join.add("b", 2, "b2")
+    assert fired == [0, 2]
+
+
+def test_in_real_time_a_node_behind_takes_the_newest_step_and_keeps_its_core(context):
+    lockstep = ObserverNode(["--ros-args", "-r", "__ns:=/axle2"], context)
+    realtime = ObserverNode(["--ros-args", "-r", "__ns:=/axle3", "-p", "realtime:=true"], context)
+    try:
+        assert lockstep.step_reader_qos.depth == contract.STEP_QOS_DEPTH
+        assert realtime.step_reader_qos.depth == contract.REALTIME_READER_DEPTH == 1
+        for node in (lockstep, realtime):
+            node.follow_step(0)
+            node.follow_step(1)
+        cores = (lockstep.core, realtime.core)
+        for node in (lockstep, realtime):
+            node.follow_step(5)  # steps 2..4 skipped
+        assert lockstep.core is not cores[0]  # lock-step: a gap is a restart (the axle was in fail-safe)
+        assert realtime.core is cores[1]  # real time: the node fell behind and took the newest step
+    finally:
+        lockstep.destroy_node()
+        realtime.destroy_node()
 
 
 ROS_OWN = {"/rosout", "/parameter_events", "use_sim_time", "start_type_description_service"}
