@@ -10,7 +10,9 @@ lock-step and wall time per step p50 / p99. Configurations: reference, composed 
 each with and without the recorder. Then the floor (hhel_bringup.floor: the same topics, hops
 and message sizes, no algorithm) and the composed graph's step time over the floor's; then the
 real-time mode (--realtime) of both graph modes at 1 kHz and 500 Hz: the share of commands that
-missed their period, how often the plant itself was late, and the answer time per step; and
+missed their period, how often the plant itself was late, and the answer time per step, beside
+the real-time floor (the floor's graph with its plant on the wall clock, with and without the
+recording subscriber) at the same rates; and
 what the analysis of a recorded run's bag costs (hhel_analysis.timing: reading, record, metrics,
 wall and CPU seconds; the composed + recorder run's bag when it ran); and the batch runner of
 campaigns (hhel_spec.batch.measure_batch: --batch-runs copies of the scenario, each with its own
@@ -39,7 +41,7 @@ from pathlib import Path
 import yaml
 
 from hhel_analysis.timing import time_analysis
-from hhel_bringup.floor import measure_floor
+from hhel_bringup.floor import measure_floor, measure_realtime_floor
 from hhel_bringup.foxglove_client import foxglove_overhead
 from hhel_bringup.isolation import apply_isolation, reserve_domain_id
 from hhel_msgs_py import contract
@@ -125,6 +127,7 @@ def measure_run(scenario: Path, mode: str, recorded: bool, out: Path, realtime: 
         "peak_rss_mb": peak / 2**20,
         "loop_s": loop, "steps_per_s": steps["steps"] / loop if loop > 0 else 0.0,
         "step_p50_ms": steps["p50"] * 1e3, "step_p99_ms": steps["p99"] * 1e3, "step_mean_ms": steps["mean"] * 1e3,
+        "step_max_ms": steps["max"] * 1e3,
         **{key: run[key] for key in ("deadline_miss_rate", "late_commands", "plant_overruns") if key in run},
     }
 
@@ -141,6 +144,22 @@ def measure_floor_run(axles: int, control_rate: float, steps: int, record: bool)
     stats = contract.step_statistics(result.step_seconds.tolist())
     return {"steps": stats["steps"], "wall_s": result.wall, "steps_per_s": stats["steps"] / result.wall,
             "step_p50_ms": stats["p50"] * 1e3, "step_p99_ms": stats["p99"] * 1e3, "step_mean_ms": stats["mean"] * 1e3}
+
+
+def measure_realtime_floor_run(axles: int, control_rate: float, steps: int, record: bool) -> dict:
+    """The real-time floor in this process (its own domain, localhost only) for `steps` periods at
+    `control_rate` [Hz]: the real-time mode's figures (late share, plant overruns, answer times [ms])."""
+    reservation = reserve_domain_id()
+    try:
+        apply_isolation(reservation.domain_id)
+        result = measure_realtime_floor(reservation.domain_id, axles, control_rate, steps, record)
+    finally:
+        reservation.release()
+    answers = contract.step_statistics(result.answer_seconds.tolist())
+    return {"ticks": result.ticks, "wall_s": result.wall, "late_commands": result.late_commands,
+            "deadline_miss_rate": result.deadline_miss_rate, "plant_overruns": result.overruns,
+            "answered_steps": answers["steps"], "step_p50_ms": answers["p50"] * 1e3,
+            "step_p99_ms": answers["p99"] * 1e3, "step_max_ms": answers["max"] * 1e3}
 
 
 def table(rows: dict[str, dict], columns: tuple[tuple[str, str, str], ...], markdown: bool = False) -> str:
@@ -160,7 +179,8 @@ RUN_COLUMNS = (("wall_s", "wall [s]", ".1f"), ("real_time_factor", "RTF", ".3f")
                ("peak_rss_mb", "peak RSS [MB]", ".0f"), ("steps_per_s", "steps/s", ".0f"),
                ("step_p50_ms", "step p50 [ms]", ".3f"), ("step_p99_ms", "step p99 [ms]", ".3f"))
 REALTIME_COLUMNS = (("deadline_miss_rate", "commands late", ".2%"), ("plant_overruns", "plant late [periods]", "d"),
-                    ("step_p50_ms", "answer p50 [ms]", ".3f"), ("step_p99_ms", "answer p99 [ms]", ".3f"))
+                    ("step_p50_ms", "answer p50 [ms]", ".3f"), ("step_p99_ms", "answer p99 [ms]", ".3f"),
+                    ("step_max_ms", "answer max [ms]", ".3f"))
 BATCH_COLUMNS = (("real_time_factor", "RTF (aggregate)", ".1f"), ("wall_s", "wall [s]", ".2f"),
                  ("cpu_s", "CPU [s]", ".2f"), ("run_step_us", "per run-step [us]", ".2f"),
                  ("compile_s", "first call [s]", ".1f"))
@@ -173,7 +193,8 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--scenario", default="paper",
                         help="built-in scenario name or YAML path (default: %(default)s)")
     parser.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
-    parser.add_argument("--configurations", nargs="+", choices=CONFIGURATIONS, default=list(CONFIGURATIONS))
+    parser.add_argument("--configurations", nargs="*", choices=CONFIGURATIONS, default=list(CONFIGURATIONS),
+                        help="configurations of the lock-step runs (default: all; none: only the other parts)")
     parser.add_argument("--realtime-modes", nargs="*", choices=("composed", "processes"),
                         default=["composed", "processes"],
                         help="graph modes run in real time, with the recorder (default: both)")
@@ -233,6 +254,11 @@ def main(argv: list[str] | None = None) -> int:
                 variant = scenario_variant(base, work, "realtime", duration=duration, control_rate=rate)
                 results["realtime"][f"{mode} {rate:g} Hz"] = measure_run(variant, mode, True, work / "realtime", True)
                 print(f"  {mode} in real time at {rate:g} Hz: done", flush=True)
+        results["realtime_floor"] = {
+            f"{rate:g} Hz {name}": measure_realtime_floor_run(scenario.locomotive.axle_count, rate,
+                                                              round(duration * rate), record)
+            for rate in args.realtime_rates for name, record in (("without recorder", False), ("with recorder", True))
+        }
         if args.batch_runs > 0:
             batch_scenario = load_scenario(str(path))
             results["batch"] = {stack: measure_batch(batch_scenario, args.batch_runs, stack)
@@ -256,6 +282,9 @@ def main(argv: list[str] | None = None) -> int:
     if results["realtime"]:
         print("real time (plant on the wall clock, recorder on; a late command is replaced by the last one):")
         print(table(results["realtime"], REALTIME_COLUMNS, args.markdown))
+    if results["realtime_floor"]:
+        print("real-time floor (no algorithm; the floor's graph with the plant on the wall clock):")
+        print(table(results["realtime_floor"], REALTIME_COLUMNS, args.markdown))
     if "batch" in results:
         print(f"batch runner ({args.batch_runs} runs stepped together, one process; first call compiles or loads "
               "the kernels):")

@@ -8,24 +8,37 @@ torque_cmd; the plant takes the next step once every torque_cmd is in. An option
 subscriber stands for the recorder (it receives everything and writes nothing). The bytes are
 the graph's own (hhel_msgs_py.cdr), with the step's stamp written into them; nothing is
 computed, so the time per step is what ROS 2 in Python costs, the floor under the graph.
+
+Real time (`RealtimeFloorGraph`, `measure_realtime_floor`): the same graph with the plant on a
+wall-clock timer at the control rate on its own executor thread, as the plant's real-time mode
+runs (hhel_plant.node, hhel_bringup.graph.PlantThread): every tick counts the axles whose command
+of the current step is not in as late and publishes the next step; the answer time of a step is
+from its publishing to its last command, for the steps whose every command came in time; a tick
+more than 1.5 periods after the previous one is a plant overrun. The plant's and the axles'
+readers keep the newest message only (REALTIME_STEP_QOS) and a controller drops a step already
+overtaken, as in the real-time mode. The
+real-time mode's figures with nothing computed: what the real-time path can do at best.
 """
 
 from __future__ import annotations
 
 import struct
+import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from hhel_bringup.graph import PlantThread
 from hhel_msgs_py import contract
 from hhel_msgs_py.cdr import CDR_MESSAGES
 from hhel_msgs_py.echo import message_class
-from hhel_msgs_py.node import STEP_QOS
+from hhel_msgs_py.node import REALTIME_STEP_QOS, STEP_QOS
 from hhel_spec.registry import registry
 
 _STAMP = struct.Struct("<iI")
@@ -47,6 +60,11 @@ class FloorResult:
 
 class FloorGraph:
     """The floor's nodes in one context; `run(steps)` drives the lock-step."""
+
+    reader_qos = STEP_QOS
+    """QoS of the plant's and the axle nodes' subscriptions (the recorder's is STEP_QOS)."""
+    skip_stale = False
+    """A controller drops a step that completes once an input of a later one is in (as StepInputs)."""
 
     def __init__(self, context: rclpy.Context, axles: int, control_rate: float, record: bool) -> None:
         self.rate = control_rate
@@ -72,7 +90,7 @@ class FloorGraph:
             self.plant.create_subscription(
                 message_class(contract.message_type(contract.TORQUE_CMD)),
                 contract.axle_topic(axle, contract.TORQUE_CMD),
-                lambda data, a=axle: self.on_command(a, data), STEP_QOS, raw=True)
+                lambda data, a=axle: self.on_command(a, data), self.reader_qos, raw=True)
             self.add_axle(context, axle)
         if record:
             recorder = Node("recorder", context=context)
@@ -108,19 +126,25 @@ class FloorGraph:
             self.every_publisher[publisher.topic_name] = publisher
         inputs = (contract.MOTOR_STATE, contract.VELOCITY, contract.ACCELERATION, contract.MU_HAT, contract.CREEP_REF)
         pending: dict[int, int] = {}
+        newest = [-1]
 
         def join(data: bytes) -> None:
             step = contract.step_of_cdr(data, rate)
+            newest[0] = max(newest[0], step)
             pending[step] = pending.get(step, 0) + 1
             if pending[step] == len(inputs):
                 del pending[step]
-                torque_cmd.publish(restamped(command, step, rate))
+                for stale in [s for s in pending if s < step]:
+                    del pending[stale]  # real time: an input of it was skipped, it never completes
+                if not (self.skip_stale and step < newest[0]):
+                    torque_cmd.publish(restamped(command, step, rate))
 
         def forward(publisher, template):
             return lambda data: publisher.publish(template[:4] + data[4:12] + template[12:])
 
         def subscribe(node: Node, topic: str, callback) -> None:
-            node.create_subscription(message_class(contract.message_type(topic)), topic, callback, STEP_QOS, raw=True)
+            node.create_subscription(message_class(contract.message_type(topic)), topic, callback, self.reader_qos,
+                                     raw=True)
 
         subscribe(observer, contract.MOTOR_STATE, forward(mu_hat, vector))
         subscribe(seeker, contract.MU_HAT, forward(creep_ref, vector))
@@ -151,15 +175,19 @@ class FloorGraph:
         return all(self.every_publisher[e.topic].get_subscription_count() >= len(e.subscribers)
                    for e in edges if e.topic in self.every_publisher)
 
-    def run(self, executor: EventsExecutor, steps: int, timeout: float = 600.0) -> FloorResult:
-        """Drive `steps` lock-steps; the wall time and the per-step times."""
-        self.steps = steps
+    def wait_for_discovery(self, executor: EventsExecutor) -> None:
+        """Spin `executor` until every publisher has its readers (at most 60 s), and 2 s more."""
         deadline = time.monotonic() + 60.0
         while not self.matched() and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         time.sleep(1.0)  # let every endpoint finish discovery
         for _ in range(20):
             executor.spin_once(timeout_sec=0.05)
+
+    def run(self, executor: EventsExecutor, steps: int, timeout: float = 600.0) -> FloorResult:
+        """Drive `steps` lock-steps; the wall time and the per-step times."""
+        self.steps = steps
+        self.wait_for_discovery(executor)
         started = time.perf_counter()
         self.publish_step()
         end = time.monotonic() + timeout
@@ -168,10 +196,94 @@ class FloorGraph:
         return FloorResult(time.perf_counter() - started, np.array(self.step_seconds))
 
 
-def measure_floor(domain_id: int, axles: int, control_rate: float, steps: int, record: bool) -> FloorResult:
-    """Run the floor graph for `steps` steps in ROS domain `domain_id` (isolation applied by the caller)."""
+@dataclass
+class RealtimeFloorResult:
+    """The real-time floor's figures, as the plant's real-time mode reports them."""
+
+    wall: float
+    """[s] from publishing step 0 to the last tick"""
+    ticks: int
+    late_commands: int
+    """commands (of every axle) not in by the tick of their step"""
+    deadline_miss_rate: float
+    """late_commands / (ticks x axles)"""
+    overruns: int
+    """ticks more than 1.5 periods after the previous one"""
+    answer_seconds: np.ndarray
+    """[s] from publishing a step to its last command, for the steps answered in time"""
+
+
+class RealtimeFloorGraph(FloorGraph):
+    """The floor with the plant on a wall-clock timer at the control rate: it never waits; the
+    plant's and the axles' readers keep the newest message only and a controller drops a step
+    already overtaken, as in the real-time mode."""
+
+    reader_qos = REALTIME_STEP_QOS
+    skip_stale = True
+
+    def __init__(self, context: rclpy.Context, axles: int, control_rate: float, record: bool) -> None:
+        super().__init__(context, axles, control_rate, record)
+        self.ticks = 0
+        self.late_commands = 0
+        self.overruns = 0
+        self.last_tick = 0.0
+        self.timer = None
+
+    def on_command(self, axle: int, data: bytes) -> None:
+        """Take a command of the current step (a late one is dropped); time the step once all are in."""
+        if contract.step_of_cdr(data, self.rate) != self.step or axle in self.commands:
+            return
+        self.commands.add(axle)
+        if len(self.commands) == self.axles:
+            self.step_seconds.append(time.perf_counter() - self.started)
+
+    def tick(self) -> None:
+        """Every control period of wall-clock time: count the missing commands as late, take the next step."""
+        if self.step >= self.steps:
+            return
+        self.late_commands += self.axles - len(self.commands)
+        self.ticks += 1
+        now = time.perf_counter()
+        if self.ticks > 1 and now - self.last_tick > 1.5 / self.rate:
+            self.overruns += 1
+        self.last_tick = now
+        self.commands = set()
+        self.step += 1
+        if self.step < self.steps:
+            self.publish_step()
+        else:
+            self.timer.cancel()
+
+    def run_realtime(self, executor: EventsExecutor, steps: int) -> RealtimeFloorResult:
+        """`steps` ticks, the plant on its own thread (`executor` spins every other node here)."""
+        self.steps = steps
+        self.wait_for_discovery(executor)
+        thread = PlantThread(self.plant, self.plant.context)
+        try:
+            started = time.perf_counter()
+            self.timer = self.plant.create_timer(1.0 / self.rate, self.tick,
+                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.publish_step()
+            end = time.monotonic() + 60.0 + 20 * steps / self.rate
+            while self.step < steps and time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            thread.stop()
+        return RealtimeFloorResult(self.last_tick - started, self.ticks, self.late_commands,
+                                   self.late_commands / max(1, self.ticks * self.axles), self.overruns,
+                                   np.array(self.step_seconds))
+
+
+def floor_context(domain_id: int) -> rclpy.Context:
+    """A started rclpy context in ROS domain `domain_id` (isolation applied by the caller)."""
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    return context
+
+
+def measure_floor(domain_id: int, axles: int, control_rate: float, steps: int, record: bool) -> FloorResult:
+    """Run the floor graph for `steps` lock-steps in ROS domain `domain_id` (isolation applied by the caller)."""
+    context = floor_context(domain_id)
     executor = EventsExecutor(context=context)
     graph = FloorGraph(context, axles, control_rate, record)
     try:
@@ -182,3 +294,22 @@ def measure_floor(domain_id: int, axles: int, control_rate: float, steps: int, r
         for node in graph.nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def measure_realtime_floor(domain_id: int, axles: int, control_rate: float, steps: int,
+                           record: bool) -> RealtimeFloorResult:
+    """Run the real-time floor for `steps` periods of 1 / `control_rate` [Hz] in ROS domain
+    `domain_id` (isolation applied by the caller); the GIL switch interval is restored after."""
+    switch_interval = sys.getswitchinterval()
+    context = floor_context(domain_id)
+    executor = EventsExecutor(context=context)
+    graph = RealtimeFloorGraph(context, axles, control_rate, record)
+    try:
+        for node in graph.nodes[1:]:  # the plant spins on its own thread
+            executor.add_node(node)
+        return graph.run_realtime(executor, steps)
+    finally:
+        for node in graph.nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        sys.setswitchinterval(switch_interval)

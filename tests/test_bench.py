@@ -42,11 +42,15 @@ def test_benchmark_runs_and_writes_every_figure(tmp_path):
     assert {"read", "record", "metrics", "cpu"} <= analysis.keys() and "analysis of the" in result.stdout
     realtime = figures["realtime"]["composed 500 Hz"]
     assert 0 <= realtime["deadline_miss_rate"] <= 1 and len(realtime["late_commands"]) == 8
+    assert set(figures["realtime_floor"]) == {"500 Hz without recorder", "500 Hz with recorder"}
+    for floor in figures["realtime_floor"].values():
+        assert floor["ticks"] == 25 and 0 <= floor["deadline_miss_rate"] <= 1
+        assert floor["late_commands"] + 8 * floor["answered_steps"] <= 8 * floor["ticks"]
     assert set(figures["scaling"]["axles"]) == {f"{n} axles, {m}" for n in (1, 2) for m in ("composed", "reference")}
     assert set(figures["scaling"]["rate"]) == {"500 Hz, composed", "500 Hz, reference"}
     assert figures["batch"]["dac"]["runs"] == 2 and figures["batch"]["dac"]["real_time_factor"] > 0
     assert figures["machine"]["cpus"] >= 1
-    assert "floor" in result.stdout and "real time" in result.stdout
+    assert "floor" in result.stdout and "real time" in result.stdout and "real-time floor" in result.stdout
     assert "| reference |" in result.stdout and "| --- | ---: |" in result.stdout  # --markdown
 
 
