@@ -10,7 +10,8 @@ lock-step and wall time per step p50 / p99. Configurations: reference, composed 
 each with and without the recorder. Then the floor (hhel_bringup.floor: the same topics, hops
 and message sizes, no algorithm) and the composed graph's step time over the floor's; then the
 real-time mode (--realtime) of both graph modes at 1 kHz and 500 Hz: the share of commands that
-missed their period, how often the plant itself was late, and the answer time per step, beside
+missed their period, how often the plant itself was late, the answer time per step and the
+machine's load average when the run began (the others' load counts in real time), beside
 the real-time floor (the floor's graph with its plant on the wall clock, with and without the
 recording subscriber) at the same rates; and
 what the analysis of a recorded run's bag costs (hhel_analysis.timing: reading, record, metrics,
@@ -106,6 +107,7 @@ def measure_run(scenario: Path, mode: str, recorded: bool, out: Path, realtime: 
                 "--no-analysis", "--force"]
                + ([] if recorded else ["--no-record"])
                + (["--realtime", "--expect-faults"] if realtime else []))  # late commands are the figure measured
+    load = os.getloadavg()[0]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -121,7 +123,7 @@ def measure_run(scenario: Path, mode: str, recorded: bool, out: Path, realtime: 
     steps = run["step_seconds"]
     loop = steps["mean"] * steps["steps"]
     return {
-        "mode": mode, "recorded": recorded, "wall_s": wall, "simulated_s": run["simulated_time"],
+        "mode": mode, "recorded": recorded, "load_1min": load, "wall_s": wall, "simulated_s": run["simulated_time"],
         "real_time_factor": run["simulated_time"] / wall,
         "cpu_s": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
         "peak_rss_mb": peak / 2**20,
@@ -149,6 +151,7 @@ def measure_floor_run(axles: int, control_rate: float, steps: int, record: bool)
 def measure_realtime_floor_run(axles: int, control_rate: float, steps: int, record: bool) -> dict:
     """The real-time floor in this process (its own domain, localhost only) for `steps` periods at
     `control_rate` [Hz]: the real-time mode's figures (late share, plant overruns, answer times [ms])."""
+    load = os.getloadavg()[0]
     reservation = reserve_domain_id()
     try:
         apply_isolation(reservation.domain_id)
@@ -156,7 +159,7 @@ def measure_realtime_floor_run(axles: int, control_rate: float, steps: int, reco
     finally:
         reservation.release()
     answers = contract.step_statistics(result.answer_seconds.tolist())
-    return {"ticks": result.ticks, "wall_s": result.wall, "late_commands": result.late_commands,
+    return {"load_1min": load, "ticks": result.ticks, "wall_s": result.wall, "late_commands": result.late_commands,
             "deadline_miss_rate": result.deadline_miss_rate, "plant_overruns": result.overruns,
             "answered_steps": answers["steps"], "step_p50_ms": answers["p50"] * 1e3,
             "step_p99_ms": answers["p99"] * 1e3, "step_max_ms": answers["max"] * 1e3}
@@ -180,7 +183,7 @@ RUN_COLUMNS = (("wall_s", "wall [s]", ".1f"), ("real_time_factor", "RTF", ".3f")
                ("step_p50_ms", "step p50 [ms]", ".3f"), ("step_p99_ms", "step p99 [ms]", ".3f"))
 REALTIME_COLUMNS = (("deadline_miss_rate", "commands late", ".2%"), ("plant_overruns", "plant late [periods]", "d"),
                     ("step_p50_ms", "answer p50 [ms]", ".3f"), ("step_p99_ms", "answer p99 [ms]", ".3f"),
-                    ("step_max_ms", "answer max [ms]", ".3f"))
+                    ("step_max_ms", "answer max [ms]", ".3f"), ("load_1min", "load (1 min)", ".1f"))
 BATCH_COLUMNS = (("real_time_factor", "RTF (aggregate)", ".1f"), ("wall_s", "wall [s]", ".2f"),
                  ("cpu_s", "CPU [s]", ".2f"), ("run_step_us", "per run-step [us]", ".2f"),
                  ("compile_s", "first call [s]", ".1f"))
