@@ -15,8 +15,7 @@ runs (hhel_plant.node, hhel_bringup.graph.PlantThread): every tick counts the ax
 of the current step is not in as late and publishes the next step; the answer time of a step is
 from its publishing to its last command, for the steps whose every command came in time; a tick
 more than 1.5 periods after the previous one is a plant overrun. The plant's and the axles'
-readers keep the newest message only (REALTIME_STEP_QOS) and a controller drops a step already
-overtaken, as in the real-time mode. The
+readers keep the newest message only (REALTIME_STEP_QOS), as in the real-time mode. The
 real-time mode's figures with nothing computed: what the real-time path can do at best.
 """
 
@@ -63,8 +62,6 @@ class FloorGraph:
 
     reader_qos = STEP_QOS
     """QoS of the plant's and the axle nodes' subscriptions (the recorder's is STEP_QOS)."""
-    skip_stale = False
-    """A controller drops a step that completes once an input of a later one is in (as StepInputs)."""
 
     def __init__(self, context: rclpy.Context, axles: int, control_rate: float, record: bool) -> None:
         self.rate = control_rate
@@ -126,18 +123,15 @@ class FloorGraph:
             self.every_publisher[publisher.topic_name] = publisher
         inputs = (contract.MOTOR_STATE, contract.VELOCITY, contract.ACCELERATION, contract.MU_HAT, contract.CREEP_REF)
         pending: dict[int, int] = {}
-        newest = [-1]
 
         def join(data: bytes) -> None:
             step = contract.step_of_cdr(data, rate)
-            newest[0] = max(newest[0], step)
             pending[step] = pending.get(step, 0) + 1
             if pending[step] == len(inputs):
                 del pending[step]
                 for stale in [s for s in pending if s < step]:
                     del pending[stale]  # real time: an input of it was skipped, it never completes
-                if not (self.skip_stale and step < newest[0]):
-                    torque_cmd.publish(restamped(command, step, rate))
+                torque_cmd.publish(restamped(command, step, rate))
 
         def forward(publisher, template):
             return lambda data: publisher.publish(template[:4] + data[4:12] + template[12:])
@@ -215,11 +209,9 @@ class RealtimeFloorResult:
 
 class RealtimeFloorGraph(FloorGraph):
     """The floor with the plant on a wall-clock timer at the control rate: it never waits; the
-    plant's and the axles' readers keep the newest message only and a controller drops a step
-    already overtaken, as in the real-time mode."""
+    plant's and the axles' readers keep the newest message only, as in the real-time mode."""
 
     reader_qos = REALTIME_STEP_QOS
-    skip_stale = True
 
     def __init__(self, context: rclpy.Context, axles: int, control_rate: float, record: bool) -> None:
         super().__init__(context, axles, control_rate, record)

@@ -119,29 +119,22 @@ def kinds_text(kinds: dict[str, str]) -> str:
 
 class StepInputs:
     """Joins one message per input topic for each control step, then calls back in step order;
-    steps older than a completed one are dropped (inputs arrive in step order on each topic).
-    With `skip_stale` (real time) a step that completes once an input of a later step is in is
-    dropped too: its answer would come after the plant has moved on."""
+    steps older than a completed one are dropped (inputs arrive in step order on each topic)."""
 
-    def __init__(self, names: tuple[str, ...], callback: Callable[[int, dict], None], skip_stale: bool = False) -> None:
+    def __init__(self, names: tuple[str, ...], callback: Callable[[int, dict], None]) -> None:
         self.names = names
         self.callback = callback
-        self.skip_stale = skip_stale
         self.pending: dict[int, dict] = {}
-        self.newest = -1
-        """The latest step any input has been seen of."""
 
     def add(self, name: str, step: int, message) -> None:
         """Store `message` of input `name` for `step`; fires when the step is complete."""
-        self.newest = max(self.newest, step)
         slot = self.pending.setdefault(step, {})
         slot[name] = message
         if len(slot) == len(self.names):
             del self.pending[step]
             for stale in [s for s in self.pending if s < step]:
-                del self.pending[stale]  # an input of it was lost with a dead publisher, or skipped
-            if not (self.skip_stale and step < self.newest):
-                self.callback(step, slot)
+                del self.pending[stale]  # an input of it was lost with a dead publisher (or skipped, in real time)
+            self.callback(step, slot)
 
 
 class HhelNode(Node):
@@ -365,7 +358,7 @@ class HhelNode(Node):
             (topic,) = topics
             self.step_subscription(topic, lambda data: callback(contract.step_of_cdr(data, rate), {topic: data}))
             return
-        join = StepInputs(topics, callback, skip_stale=self.realtime)
+        join = StepInputs(topics, callback)
         for topic in topics:
             self.step_subscription(topic, lambda data, t=topic: join.add(t, contract.step_of_cdr(data, rate), data))
 

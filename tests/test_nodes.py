@@ -97,17 +97,6 @@ def test_step_inputs_join_by_step_in_order():
     assert fired == [(0, {"a": "a0", "b": "b0"}), (1, {"a": "a1", "b": "b1"})]
 
 
-def test_in_real_time_a_step_completed_after_a_later_one_began_is_skipped():
-    fired = []
-    join = StepInputs(("a", "b"), lambda step, messages: fired.append(step), skip_stale=True)
-    join.add("a", 0, "a0")
-    join.add("b", 0, "b0")
-    join.add("a", 1, "a1")
-    join.add("a", 2, "a2")  # step 2 began before step 1 was complete: 1 is answered too late to count
-    join.add("b", 1, "b1")
-    join.add("b", 2, "b2")
-    assert fired == [0, 2]
-
 
 def test_in_real_time_a_node_behind_takes_the_newest_step_and_keeps_its_core(context):
     lockstep = ObserverNode(["--ros-args", "-r", "__ns:=/axle2"], context)
