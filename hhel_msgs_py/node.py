@@ -332,7 +332,7 @@ class HhelNode(Node):
             status_name = contract.drive_status_name(contract.axle_of_namespace(namespace),
                                                      contract.split_locomotive(namespace)[0])
             self.create_subscription(DiagnosticArray, self.resolve(contract.DIAGNOSTICS),
-                                     lambda m: self._on_diagnostics(m, status_name), STEP_QOS)
+                                     lambda m: self._on_diagnostics(m, status_name), self.step_reader_qos)
 
     def _on_diagnostics(self, message: DiagnosticArray, status_name: str) -> None:
         """Follow whether the plant has this node's axle in fail-safe."""
