@@ -217,7 +217,10 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
                         help="also the live view's cost: composed runs without and with --foxglove and a client")
     parser.add_argument("--json", type=Path, help="write every figure to this JSON file")
     parser.add_argument("--markdown", action="store_true", help="print the tables as Markdown (for the docs)")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if any(not rate > 0 for rate in args.realtime_rates):
+        parser.error(f"--realtime-rates: every rate must be positive [Hz], got {args.realtime_rates}")
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:
