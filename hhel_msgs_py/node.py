@@ -7,6 +7,8 @@ A node subclasses HhelNode and only converts: messages -> core `step` -> message
   declared as `section.field` with its docstring as description, so `--ros-args -p
   ntsmo.eta1:=0.003` or `--params-file` override the scenario file.
 - QoS: per-step topics are reliable, volatile, keep last STEP_QOS_DEPTH; /hhel/* are latched.
+  In real time (parameter `realtime`, plant and algorithm nodes) a node's readers of the per-step
+  topics keep the newest message only (REALTIME_STEP_QOS): behind, it skips to the newest step.
 - Consist: a node in namespace /locoN (a plant) or /locoN/axleM belongs to locomotive N; the
   absolute topics of a locomotive it names as a single locomotive would (/locomotive/velocity,
   /axleM/motor_state, /diagnostics) resolve under /locoN (contract.in_locomotive).
@@ -73,6 +75,12 @@ STEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=contract.STEP_QOS_DEPTH,
 )
+REALTIME_STEP_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=contract.REALTIME_READER_DEPTH,
+)
 LATCHED_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -125,7 +133,7 @@ class StepInputs:
         if len(slot) == len(self.names):
             del self.pending[step]
             for stale in [s for s in self.pending if s < step]:
-                del self.pending[stale]  # an input of it was lost with a dead publisher: it never completes
+                del self.pending[stale]  # an input of it was lost with a dead publisher (or skipped, in real time)
             self.callback(step, slot)
 
 
@@ -156,6 +164,9 @@ class HhelNode(Node):
         """The graph's stack as this node runs in it (an algorithm node: with its own kind)."""
         self.scenario = with_values(self.base_scenario, table, self.parameter_values)
         """The scenario with the parameters that override it."""
+        self.realtime = bool(self.parameter_values.get("realtime", False))
+        """The plant steps on the wall clock: per-step readers keep the newest message only, and
+        skipped steps do not restart the core."""
         self.locomotive_count = self.base_scenario.locomotive_count
         self.locomotive = contract.split_locomotive(self.get_namespace())[0]
         """N of namespace /locoN or /locoN/axleM (None outside a locomotive of a consist)."""
@@ -302,9 +313,10 @@ class HhelNode(Node):
             self._subscribe_timer = None
 
     def step_reader_qos(self) -> QoSProfile:
-        """QoS of this node's per-step subscriptions: STEP_QOS (a node of the lock-step is at most
-        a step behind the plant, which waits for it)."""
-        return STEP_QOS
+        """QoS of this node's per-step subscriptions: STEP_QOS in lock-step (a node of the
+        lock-step is at most a step behind the plant, which waits for it), REALTIME_STEP_QOS in
+        real time (the newest message only: a stale step is not worth answering)."""
+        return REALTIME_STEP_QOS if self.realtime else STEP_QOS
 
     def subscribed_topics(self) -> set[str]:
         """The contract topics this node subscribes to, or will once their publisher shows."""
@@ -325,7 +337,7 @@ class HhelNode(Node):
             status_name = contract.drive_status_name(contract.axle_of_namespace(namespace),
                                                      contract.split_locomotive(namespace)[0])
             self.create_subscription(DiagnosticArray, self.resolve(contract.DIAGNOSTICS),
-                                     lambda m: self._on_diagnostics(m, status_name), STEP_QOS)
+                                     lambda m: self._on_diagnostics(m, status_name), self.step_reader_qos())
 
     def _on_diagnostics(self, message: DiagnosticArray, status_name: str) -> None:
         """Follow whether the plant has this node's axle in fail-safe."""
@@ -334,9 +346,9 @@ class HhelNode(Node):
                 self.fail_safe = status.message.startswith(contract.FAIL_SAFE)
 
     def follow_step(self, step: int) -> None:
-        """Call with each step processed, in order: a gap in the steps, or the axle in fail-safe,
-        restarts the core."""
-        gap = self._last_step is not None and step != self._last_step + 1
+        """Call with each step processed, in order: a gap in the steps (in lock-step; in real time
+        a node behind skips steps), or the axle in fail-safe, restarts the core."""
+        gap = self._last_step is not None and step != self._last_step + 1 and not self.realtime
         if (gap or self.fail_safe) and self._core_factory is not None:
             if gap:
                 self.get_logger().warn(f"inputs resumed at step {step} after step {self._last_step}: core restarted")

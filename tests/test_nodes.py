@@ -102,6 +102,26 @@ def test_step_inputs_join_by_step_in_order():
     assert fired == [(0, {"a": "a0", "b": "b0"}), (1, {"a": "a1", "b": "b1"})]
 
 
+
+def test_in_real_time_a_node_behind_takes_the_newest_step_and_keeps_its_core(context):
+    lockstep = ObserverNode(["--ros-args", "-r", "__ns:=/axle2"], context)
+    realtime = ObserverNode(["--ros-args", "-r", "__ns:=/axle3", "-p", "realtime:=true"], context)
+    try:
+        assert lockstep.step_reader_qos().depth == contract.STEP_QOS_DEPTH
+        assert realtime.step_reader_qos().depth == contract.REALTIME_READER_DEPTH == 1
+        for node in (lockstep, realtime):
+            node.follow_step(0)
+            node.follow_step(1)
+        cores = (lockstep.core, realtime.core)
+        for node in (lockstep, realtime):
+            node.follow_step(5)  # steps 2..4 skipped
+        assert lockstep.core is not cores[0]  # lock-step: a gap is a restart (the axle was in fail-safe)
+        assert realtime.core is cores[1]  # real time: the node fell behind and took the newest step
+    finally:
+        lockstep.destroy_node()
+        realtime.destroy_node()
+
+
 ROS_OWN = {"/rosout", "/parameter_events", "use_sim_time", "start_type_description_service"}
 """What rclpy gives every node (its log and parameter events, two parameters of its own)."""
 HELPED_NODES = [
