@@ -3,7 +3,9 @@
     python -m hhel_bringup --scenario paper --stack smes-ablf --observer ntsmo --out runs/paper
 
 --mode composed (default) runs the ROS 2 graph with every node in this process, --mode
-processes one OS process per node, --mode reference the same cores in-process without ROS.
+processes one OS process per node, --mode containers the nodes grouped into a few processes
+(component containers, each one executor; --containers N, or --container FQN... per
+container), --mode reference the same cores in-process without ROS.
 Each records OUT/bag (rosbag2, MCAP; --no-record: no recorder, no bag), checks that every
 published message is in it and analyses it (unless --no-analysis) as `python -m hhel_analysis
 report` would: OUT/timeseries.csv (one row per axle per control step), OUT/metrics.json, the
@@ -12,11 +14,12 @@ OUT/run.json holds how the run went: wall time, wall time per step (p50, p99), e
 faults (fail-safe periods, refused commands).
 Faults (graph modes): an axle whose node process dies or leaves the ROS graph, or whose command
 topic gets a foreign publisher, runs on the fail-safe torque law while the others go on
-(--on-fault stop ends the run instead); --respawn restarts a dead node process (processes mode)
-and hands the axle back to it. In lock-step a late command is no fault (the sim waits; a step
-nobody answers for --hang-timeout ends the run as hung); in real time (--realtime) an axle without
-a command for --command-timeout faults. --nodes starts only part of the graph (the rest runs
-elsewhere: another host with the same --domain-id and --peers, or your own node).
+(--on-fault stop ends the run instead); --respawn restarts a dead node process or container
+(processes and containers modes) and hands the axles back to it. In lock-step a late command
+is no fault (the sim waits; a step nobody answers for --hang-timeout ends the run as hung);
+in real time (--realtime) an axle without a command for --command-timeout faults. --nodes
+starts only part of the graph (the rest runs elsewhere: another host with the same --domain-id
+and --peers, or your own node).
 Exit codes: 0 a clean run; 1 the run stopped on an error or lost a message (what was recorded
 up to then is still analysed); 2 bad arguments, scenario or output folder; 4 the run ended but
 was degraded (an axle in fail-safe, commands refused or replaced; 0 with --expect-faults);
@@ -53,7 +56,7 @@ from hhel_spec.registry import registry
 from hhel_spec.runner import run_reference
 from hhel_spec.scenario import Scenario
 
-MODES = ("composed", "processes", "reference")
+MODES = ("composed", "processes", "containers", "reference")
 
 
 def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
@@ -83,6 +86,13 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
                              f"(default {DEFAULT_PORT}; docs/ros2.md#foxglove)")
     parser.add_argument("--no-analysis", action="store_true",
                         help="record the bag only (analyse it later with hhel_analysis)")
+    grouping = parser.add_argument_group("containers mode")
+    grouping.add_argument("--containers", type=int, default=2, metavar="N",
+                          help="split the axles over N containers, the plant, sanders and recorder in the first "
+                               "(default: %(default)s)")
+    grouping.add_argument("--container", nargs="+", action="append", default=[], metavar="FQN",
+                          help="one container's nodes (patterns, e.g. /plant /recorder '/axle[1-4]/*'); once per "
+                               "container, every node in exactly one (replaces --containers)")
     faults = parser.add_argument_group("faults and distribution (graph modes)")
     faults.add_argument("--on-fault", choices=FAULT_POLICIES, default="fail-safe",
                         help="an axle that loses its controller: fail-safe torque on it, or stop the run "
@@ -95,7 +105,8 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     faults.add_argument("--command-timeout", type=float, default=2.0, metavar="SECONDS",
                         help="real time only: wall-clock time an axle may go without a command before it faults "
                              "(in lock-step the sim waits for the command; default: %(default)s)")
-    faults.add_argument("--respawn", action="store_true", help="processes mode: restart a node process that dies")
+    faults.add_argument("--respawn", action="store_true",
+                        help="processes and containers modes: restart a node process (or container) that dies")
     faults.add_argument("--nodes", nargs="+", default=(), metavar="FQN",
                         help="start only these nodes (patterns, e.g. /plant /recorder or '/axle*'); "
                              "the rest run elsewhere")
@@ -108,10 +119,15 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
         parser.error(f"--command-timeout must be a positive number of seconds, got {args.command_timeout}")
     if not (math.isfinite(args.hang_timeout) and args.hang_timeout >= 0):
         parser.error(f"--hang-timeout must be a number of seconds >= 0, got {args.hang_timeout}")
-    if args.respawn and args.mode != "processes":
-        parser.error("--respawn needs --mode processes (composed nodes share the orchestrator's process)")
+    if args.respawn and args.mode not in ("processes", "containers"):
+        parser.error("--respawn needs --mode processes or containers (composed nodes share the orchestrator's "
+                     "process)")
+    if args.containers < 1:
+        parser.error(f"--containers must be at least 1, got {args.containers}")
+    if args.container and args.mode != "containers":
+        parser.error("--container needs --mode containers")
     if args.mode == "reference" and (args.nodes or args.peers or args.domain_id is not None):
-        parser.error("--nodes, --peers and --domain-id need a graph mode (composed or processes)")
+        parser.error("--nodes, --peers and --domain-id need a graph mode (composed, processes or containers)")
     return args
 
 
@@ -165,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     observer = wiring.kinds().get("observer", "-")
     for option, given in (("--realtime", args.realtime), ("--foxglove", args.foxglove is not None)):
         if given and args.mode == "reference":
-            print(f"error: {option} needs a graph mode (composed or processes)", file=sys.stderr)
+            print(f"error: {option} needs a graph mode (composed, processes or containers)", file=sys.stderr)
             return 2
     if args.foxglove is not None and port_in_use("127.0.0.1", args.foxglove):
         print(f"error: --foxglove {args.foxglove}: 127.0.0.1:{args.foxglove} is in use", file=sys.stderr)
@@ -199,10 +215,11 @@ def main(argv: list[str] | None = None) -> int:
                                fault_policy=args.on_fault, command_timeout=args.command_timeout,
                                hang_timeout=args.hang_timeout,
                                nodes=tuple(args.nodes), peers=tuple(args.peers), params_file=args.params_file,
-                               foxglove=args.foxglove)
+                               foxglove=args.foxglove, containers=args.containers,
+                               container_nodes=tuple(tuple(group) for group in args.container))
         try:
             graph = run_graph(scenario, wiring, args.out, options, progress)
-        except (ValueError, RuntimeError) as problem:  # --nodes matching nothing, no free domain id
+        except (ValueError, RuntimeError) as problem:  # --nodes or --container matching nothing, no free domain id
             print(f"error: {problem}", file=sys.stderr)
             return 2
         bag, error, exit_code = graph.bag, graph.error, graph.exit_code

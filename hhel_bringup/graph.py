@@ -4,16 +4,21 @@ Modes:
 - composed: every node in this process on one EventsExecutor (as a component container would);
   the recorder too (measured: in its own process it cannot keep up with the graph, and the
   reliable writers then wait for it);
-- processes: one OS process per node (`python -m hhel_plant ...`, as `ros2 launch` would).
+- processes: one OS process per node (`python -m hhel_plant ...`, as `ros2 launch` would);
+- containers: the nodes grouped into a few OS processes, component containers
+  (`python -m hhel_bringup.container`), each running its nodes on one executor: by default two,
+  the plant, the recorder and the first half of the axles in one, the other half in the other
+  (`containers`: the axles split over N; `container_nodes`: the groups by FQN pattern).
 The recorder (hhel_bringup.recorder) is one of the nodes unless recording is turned off; a
 monitor node in this process follows /hhel/status and /clock. Logs of the node processes go
 to out_dir/logs. Every run reserves its own ROS_DOMAIN_ID (hhel_bringup.isolation) with
 localhost-only discovery, or, with `peers`, discovery of those hosts only.
 
-Supervision (processes mode): a node process that dies is reported on /hhel/faults; the plant
-puts its axle into fail-safe (or stops the run, by its fault policy). With `respawn` the
-process is started again (at most MAX_RESPAWNS times per node) and its axle is handed back to
-it once it commands again. A dead plant, train or recorder ends the run.
+Supervision (processes and containers modes): a node process that dies is reported on
+/hhel/faults, a container's as the death of each of its nodes; the plant puts their axles into
+fail-safe (or stops the run, by its fault policy). With `respawn` the process is started again
+(at most MAX_RESPAWNS times) and its axles are handed back once they command again. A dead
+plant, train or recorder (or a container holding one) ends the run.
 
 Consist (scenario section `consist`): the train node /train, one plant per locomotive
 (/locoN/plant) and each locomotive's axle nodes (/locoN/axleM/...); `nodes` can put each
@@ -123,7 +128,13 @@ class GraphOptions:
     record: bool = True
     realtime: bool = False
     respawn: bool = False
-    """Restart a dead node process (processes mode)."""
+    """Restart a dead node process (processes and containers modes)."""
+    containers: int = 2
+    """Containers mode: the number of containers the axles are split over (the plant, train,
+    sanders and recorder in the first)."""
+    container_nodes: tuple[tuple[str, ...], ...] = ()
+    """Containers mode: each container's nodes as FQN patterns (replacing `containers`); every
+    node of the graph in exactly one."""
     fault_policy: str = "fail-safe"
     """Plant parameter fault_policy: fail-safe or stop."""
     command_timeout: float = 2.0
@@ -190,8 +201,75 @@ class NodeSpec:
         return [sys.executable, "-m", self.module, *self.arguments, "--ros-args", *self.ros_args]
 
     def node_class(self) -> type:
-        """The node class, to run this node in the orchestrator's process."""
-        return NODES[self.name][1] if self.name in NODES else AlgorithmNode.for_role(self.name)
+        """The node class, to run this node in the orchestrator's (or a container's) process."""
+        return node_class(self.name)
+
+
+def node_class(name: str) -> type:
+    """The class of the node named `name` (plant, recorder, ... or an algorithm's role)."""
+    return NODES[name][1] if name in NODES else AlgorithmNode.for_role(name)
+
+
+CONTAINER_MODULE = "hhel_bringup.container"
+"""The module a container process runs with `python -m`."""
+
+
+@dataclass(frozen=True)
+class Container:
+    """A component container: one OS process running the nodes `specs` on one executor."""
+
+    name: str
+    """Its name, for its log (container1.log) and the messages about it."""
+    specs: tuple[NodeSpec, ...]
+
+    def command(self) -> list[str]:
+        """The shell command of its process: each node as NAME --ros-args ..., separated by --."""
+        nodes = [[spec.name, "--ros-args", *spec.ros_args] for spec in self.specs]
+        return [sys.executable, "-m", CONTAINER_MODULE, *[arg for node in nodes for arg in (*node, "--")][:-1]]
+
+
+Process = NodeSpec | Container
+"""What one supervised OS process runs: a node alone (processes mode) or a container."""
+
+
+def process_specs(process: Process) -> tuple[NodeSpec, ...]:
+    """The nodes a process runs."""
+    return process.specs if isinstance(process, Container) else (process,)
+
+
+def process_label(process: Process) -> str:
+    """How a process is named in messages and its log file: a node's FQN, a container's name."""
+    return process.name if isinstance(process, Container) else process.fqn
+
+
+SHARED_NODES = ("train", "plant", "sander", "recorder")
+"""Nodes of no axle: in a default grouping, all in the first container."""
+
+
+def containers(specs: list[NodeSpec], count: int) -> list[Container]:
+    """The default grouping: the axles (of every locomotive, in order) split into `count`
+    contiguous shares as even as possible, the first share's container also holding the nodes of
+    no axle (plant, train, sanders, recorder); empty containers are left out."""
+    if count < 1:
+        raise ValueError(f"--containers must be at least 1, got {count}")
+    axles = list(dict.fromkeys(spec.namespace for spec in specs if spec.name not in SHARED_NODES))
+    shares = [axles[len(axles) * i // count:len(axles) * (i + 1) // count] for i in range(count)]
+    groups = [[spec for spec in specs if spec.name not in SHARED_NODES and spec.namespace in share]
+              for share in shares]
+    groups[0] = [spec for spec in specs if spec.name in SHARED_NODES] + groups[0]
+    return [Container(f"container{i + 1}", tuple(g)) for i, g in enumerate(filter(None, groups))]
+
+
+def grouped(specs: list[NodeSpec], groups: tuple[tuple[str, ...], ...]) -> list[Container]:
+    """Containers by FQN patterns, one group of patterns each; ValueError if a pattern matches no
+    node or a node is in no group or in two."""
+    members = [selected(specs, patterns, "--container") for patterns in groups]
+    for spec in specs:
+        holding = [i + 1 for i, member in enumerate(members) if spec in member]
+        if len(holding) != 1:
+            where = f"in containers {holding}" if holding else "in no container"
+            raise ValueError(f"--container: node {spec.fqn} is {where}; each node must be in exactly one")
+    return [Container(f"container{i + 1}", tuple(member)) for i, member in enumerate(members)]
 
 
 def parameter_text(value: ParameterValue) -> str:
@@ -296,13 +374,14 @@ def _die_with_parent() -> None:
     libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
-def selected(specs: list[NodeSpec], patterns: tuple[str, ...]) -> list[NodeSpec]:
-    """The specs whose FQN matches one of `patterns` (all if none); ValueError if a pattern matches nothing."""
+def selected(specs: list[NodeSpec], patterns: tuple[str, ...], option: str = "--nodes") -> list[NodeSpec]:
+    """The specs whose FQN matches one of `patterns` (all if none); ValueError, naming the command
+    line's `option`, if a pattern matches nothing."""
     if not patterns:
         return specs
     for pattern in patterns:
         if not any(fnmatch.fnmatchcase(spec.fqn, pattern) for spec in specs):
-            raise ValueError(f"--nodes {pattern}: no node of the graph matches ({', '.join(s.fqn for s in specs)})")
+            raise ValueError(f"{option} {pattern}: no node of the graph matches ({', '.join(s.fqn for s in specs)})")
     return [spec for spec in specs if any(fnmatch.fnmatchcase(spec.fqn, p) for p in patterns)]
 
 
@@ -314,12 +393,14 @@ def run_graph(
     progress: Callable[[int, int, float], None] | None = None,
     wall_limit: float = 3600.0,
 ) -> GraphResult:
-    """Run the scenario with the stack's `wiring` through the ROS graph as `options` say (composed | processes,
-    lock-step or real time, all nodes or some); the bag is out_dir/bag, the node processes' logs out_dir/logs."""
+    """Run the scenario with the stack's `wiring` through the ROS graph as `options` say (composed |
+    processes | containers, lock-step or real time, all nodes or some); the bag is out_dir/bag, the
+    node processes' (containers') logs out_dir/logs."""
     axles = tuple(range(1, scenario.locomotive.axle_count + 1))
     specs = graph_specs(scenario, wiring, axles, options, out_dir / "bag" if options.record else None)
     specs = selected(specs, options.nodes)
     bag = out_dir / "bag" if any(spec.name == "recorder" for spec in specs) else None
+    separate = [] if options.mode == "composed" else processes(specs, options)
     reservation = reserve_domain_id()
     interrupt = Interrupt()
     supervisor = bridge = None
@@ -328,7 +409,8 @@ def run_graph(
     try:
         apply_isolation(reservation.domain_id, options.peers)
         reach = f"peers {', '.join(options.peers)}" if options.peers else "localhost only"
-        print(f"graph: {len(specs)} nodes in {options.mode} mode on ROS_DOMAIN_ID={reservation.domain_id} "
+        grouping = f" ({len(separate)} containers)" if options.mode == "containers" else ""
+        print(f"graph: {len(specs)} nodes in {options.mode} mode{grouping} on ROS_DOMAIN_ID={reservation.domain_id} "
               f"({reach})", flush=True)
         rclpy.init(context=context, domain_id=reservation.domain_id, signal_handler_options=SignalHandlerOptions.NO)
         executor = EventsExecutor(context=context)
@@ -336,7 +418,7 @@ def run_graph(
             raise ValueError("--realtime: a consist steps in lock-step with its train node only")
         monitor = MonitorNode(["--ros-args", "-p", f"scenario:={scenario.source}"], context)
         executor.add_node(monitor)
-        composed, separate = (specs, []) if options.mode == "composed" else ([], specs)
+        composed = specs if options.mode == "composed" else []
         nodes = [spec.node_class()(["--ros-args", *spec.ros_args], context) for spec in composed]
         plant_thread = None
         for node in nodes:
@@ -372,6 +454,16 @@ def run_graph(
                        supervisor.recorder_died, write_failure)
 
 
+def processes(specs: list[NodeSpec], options: GraphOptions) -> list[Process]:
+    """The OS processes of a graph run outside the orchestrator: one per node (processes mode),
+    or the containers (by `container_nodes`, else the default grouping into `containers`)."""
+    if options.mode == "processes":
+        return list(specs)
+    if options.container_nodes:
+        return list(grouped(specs, options.container_nodes))
+    return list(containers(specs, options.containers))
+
+
 def unclosed(bag: Path | None) -> bool:
     """The recorder made the bag folder `bag` but left it without metadata.yaml (its close failed,
     and a recorder process's write-failed on /hhel/faults can be lost as it exits)."""
@@ -388,10 +480,11 @@ def start_bridge(port: int, log_dir: Path, environment: dict[str, str]) -> subpr
 
 
 class Supervisor:
-    """The node processes of this orchestrator: started, watched, reported on /hhel/faults when
-    they die, restarted if asked."""
+    """The node processes of this orchestrator (each a node or a container of nodes): started,
+    watched, reported on /hhel/faults when they die (a container as each of its nodes), restarted
+    if asked."""
 
-    def __init__(self, specs: list[NodeSpec], log_dir: Path, environment: dict[str, str], monitor: MonitorNode,
+    def __init__(self, specs: list[Process], log_dir: Path, environment: dict[str, str], monitor: MonitorNode,
                  respawn: bool) -> None:
         self.specs, self.log_dir, self.environment = specs, log_dir, environment
         self.monitor, self.respawn = monitor, respawn
@@ -403,17 +496,17 @@ class Supervisor:
         self.handled: set[int] = set()
         self.clean_exits: dict[int, float] = {}  # pid -> when its exit with code 0 was seen
 
-    def start(self, spec: NodeSpec) -> subprocess.Popen:
+    def start(self, spec: Process) -> subprocess.Popen:
         """Start one node process (its output appended to its log)."""
         with open(self.log_path(spec), "a") as log:  # the child keeps it
             return subprocess.Popen(spec.command(), env=self.environment, stdout=log, stderr=subprocess.STDOUT,
                                     stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
 
-    def log_path(self, spec: NodeSpec) -> Path:
-        """The log file of a node process."""
-        return self.log_dir / f"{spec.fqn.strip('/').replace('/', '_')}.log"
+    def log_path(self, spec: Process) -> Path:
+        """The log file of a node process (a node's FQN, a container's name)."""
+        return self.log_dir / f"{process_label(spec).strip('/').replace('/', '_')}.log"
 
-    def log_tail(self, spec: NodeSpec, lines: int = LOG_TAIL) -> str:
+    def log_tail(self, spec: Process, lines: int = LOG_TAIL) -> str:
         """The last `lines` lines of a node process's log."""
         try:
             return "\n".join(self.log_path(spec).read_text(errors="replace").splitlines()[-lines:])
@@ -429,7 +522,7 @@ class Supervisor:
             except (OSError, IndexError):
                 continue
             if state in ("T", "t"):
-                names.append(spec.fqn)
+                names.append(process_label(spec))
         return names
 
     def check(self, started: bool = True) -> str | None:
@@ -445,21 +538,26 @@ class Supervisor:
                     < CLEAN_EXIT_GRACE:
                 continue  # most likely the run ended and the monitor has not heard yet
             self.handled.add(child.pid)
-            died = f"{spec.fqn} exited with code {code}" + (f" ({signal.Signals(-code).name})" if code < 0 else "")
-            if spec.name == "recorder":
+            nodes = process_specs(spec)
+            label = process_label(spec)
+            held = f" (holding {', '.join(node.fqn for node in nodes)})" if isinstance(spec, Container) else ""
+            died = f"{label}{held} exited with code {code}" + (f" ({signal.Signals(-code).name})" if code < 0 else "")
+            if any(node.name == "recorder" for node in nodes):
                 self.recorder_died = True
                 return f"{died}: the bag is unfinished"
-            if spec.name in ("plant", "train"):
+            if any(node.name in ("plant", "train") for node in nodes):
                 return died
-            self.monitor.report_fault(spec.fqn, "exited", code)  # the recorder then waits for no report of it
+            for node in nodes:
+                self.monitor.report_fault(node.fqn, "exited", code)  # the recorder then waits for no report of it
             if not started and not self.respawn:  # no run to go on with: say why at once
                 tail = self.log_tail(spec)
                 return f"{died} before step 0; " + (f"the end of its log ({self.log_path(spec)}):\n{tail}" if tail
                                                     else f"its log ({self.log_path(spec)}) is empty")
-            if self.respawn and self.respawns.get(spec.fqn, 0) < MAX_RESPAWNS:
-                self.respawns[spec.fqn] = self.respawns.get(spec.fqn, 0) + 1
+            if self.respawn and self.respawns.get(label, 0) < MAX_RESPAWNS:
+                self.respawns[label] = self.respawns.get(label, 0) + 1
                 self.children[index] = self.start(spec)
-                self.monitor.report_fault(spec.fqn, "respawned")
+                for node in nodes:
+                    self.monitor.report_fault(node.fqn, "respawned")
         return None
 
 
@@ -557,10 +655,11 @@ def stop_composed(executor, nodes: list) -> None:
 
 
 def stop_processes(executor, supervisor: Supervisor, grace: float = 10.0) -> None:
-    """SIGINT every node process but the recorder's, wait for them, then the recorder's (which
-    drains and closes its bag), spinning meanwhile."""
-    pairs = list(zip(supervisor.specs, supervisor.children))
-    for stage in ([c for s, c in pairs if s.name != "recorder"], [c for s, c in pairs if s.name == "recorder"]):
+    """SIGINT every node process but the recorder's (or its container's), wait for them, then the
+    recorder's (which drains and closes its bag), spinning meanwhile."""
+    recording = [any(node.name == "recorder" for node in process_specs(spec)) for spec in supervisor.specs]
+    pairs = list(zip(recording, supervisor.children))
+    for stage in ([c for r, c in pairs if not r], [c for r, c in pairs if r]):
         for child in stage:
             if child.poll() is None:
                 child.send_signal(signal.SIGINT)
