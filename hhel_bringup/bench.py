@@ -6,8 +6,13 @@ Runs the scenario (default: the paper's, 15 s, 8 axles, 1 kHz) once per configur
 its own `python -m hhel_bringup --no-analysis` process, and prints per configuration: wall
 time of the whole command, real-time factor (simulated s / wall s), CPU seconds (every process
 of the run), peak RSS (all its processes together, sampled every 50 ms), steps per second of the
-lock-step and wall time per step p50 / p99. Configurations: reference, composed and processes,
-each with and without the recorder. Then the floor (hhel_bringup.floor: the same topics, hops
+lock-step and wall time per step p50 / p99. Configurations: reference, composed, processes and
+containers (the default grouping, hhel_bringup.graph), each with and without the recorder. Per
+graph configuration the cross-process hops of a step (hhel_bringup.hops: deliveries to readers in
+another process, sends to other processes, hops one after the other on the lock-step's path) and
+the step time it costs beyond composed's per delivery (its mean step minus composed's, with the
+same recording, over its deliveries: a net figure, in which a second core's work counts against
+it). Then the floor (hhel_bringup.floor: the same topics, hops
 and message sizes, no algorithm) and the composed graph's step time over the floor's; then the
 real-time mode (--realtime) of both graph modes at 1 kHz and 500 Hz: the share of commands that
 missed their period, how often the plant itself was late, and the answer time per step; and
@@ -41,6 +46,8 @@ import yaml
 from hhel_analysis.timing import time_analysis
 from hhel_bringup.floor import measure_floor
 from hhel_bringup.foxglove_client import foxglove_overhead
+from hhel_bringup.graph import GraphOptions, configure
+from hhel_bringup.hops import count_hops
 from hhel_bringup.isolation import apply_isolation, reserve_domain_id
 from hhel_msgs_py import contract
 from hhel_spec.batch import measure_batch
@@ -54,6 +61,8 @@ CONFIGURATIONS = {
     "composed+recorder": ("composed", True),
     "processes": ("processes", False),
     "processes+recorder": ("processes", True),
+    "containers": ("containers", False),
+    "containers+recorder": ("containers", True),
 }
 """Name -> (mode, recorded)."""
 SCALING_AXLES = (1, 2, 4, 8, 16)
@@ -129,6 +138,17 @@ def measure_run(scenario: Path, mode: str, recorded: bool, out: Path, realtime: 
     }
 
 
+def hop_costs(runs: dict[str, dict]) -> dict[str, float]:
+    """Per graph configuration with cross-process deliveries: its mean step time beyond the
+    composed one's with the same recording, per delivery of a step [us] (when composed ran)."""
+    costs = {}
+    for name, run in runs.items():
+        composed = runs.get("composed+recorder" if run["recorded"] else "composed")
+        if composed is not None and run.get("hops", {}).get("deliveries"):
+            costs[name] = (run["step_mean_ms"] - composed["step_mean_ms"]) * 1e3 / run["hops"]["deliveries"]
+    return costs
+
+
 def measure_floor_run(axles: int, control_rate: float, steps: int, record: bool) -> dict:
     """The floor in this process (its own domain, localhost only), with or without the recording
     subscriber: per-step figures."""
@@ -164,6 +184,8 @@ REALTIME_COLUMNS = (("deadline_miss_rate", "commands late", ".2%"), ("plant_over
 BATCH_COLUMNS = (("real_time_factor", "RTF (aggregate)", ".1f"), ("wall_s", "wall [s]", ".2f"),
                  ("cpu_s", "CPU [s]", ".2f"), ("run_step_us", "per run-step [us]", ".2f"),
                  ("compile_s", "first call [s]", ".1f"))
+HOP_COLUMNS = (("deliveries", "deliveries", "d"), ("sends", "sends", "d"), ("lockstep", "on the lock-step's path", "d"),
+               ("cost_us", "per delivery beyond composed [us]", ".1f"))
 COST_COLUMNS = (("cost_s_per_sim_s", "wall s per sim s", ".3f"), ("step_mean_ms", "step mean [ms]", ".3f"))
 
 
@@ -210,10 +232,15 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="hhel-bench-") as folder:
         work = Path(folder)
         path = scenario_variant(base, work, "bench", duration=duration)
+        graph_scenario, wiring = configure(str(path), "smes-ablf")
         for name in args.configurations:
             mode, recorded = CONFIGURATIONS[name]
             results["runs"][name] = measure_run(path, mode, recorded, work / name)
+            if mode != "reference":
+                hops = count_hops(graph_scenario, wiring, GraphOptions(mode=mode, record=recorded))
+                results["runs"][name]["hops"] = dataclasses.asdict(hops)
             print(f"  {name}: {results['runs'][name]['wall_s']:.1f} s", flush=True)
+        results["hop_cost_us"] = hop_costs(results["runs"])
         recorded = sorted((name for name in results["runs"] if CONFIGURATIONS[name][1]),
                           key=lambda name: name != "composed+recorder")
         if recorded:
@@ -243,6 +270,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.foxglove:
             results["foxglove"] = foxglove_overhead(path, work / "foxglove")
     print(table(results["runs"], RUN_COLUMNS, args.markdown))
+    hopping = {name: {**run["hops"], "cost_us": results["hop_cost_us"].get(name, float("nan"))}
+               for name, run in results["runs"].items() if "hops" in run}
+    if hopping:
+        print("cross-process hops per step (deliveries to readers in another process, sends, hops on the "
+              "lock-step's path) and the mean step time beyond composed's per delivery:")
+        print(table(hopping, HOP_COLUMNS, args.markdown))
     print("floor (no algorithm; same process layout, hops and messages; the recorder only receives):")
     print(table(results["floor"], RUN_COLUMNS[4:], args.markdown))
     for name, floor in (("composed", "without recorder"), ("composed+recorder", "with recorder")):

@@ -22,14 +22,19 @@ RUN_FIELDS = {"mode", "recorded", "wall_s", "simulated_s", "real_time_factor", "
 def test_benchmark_runs_and_writes_every_figure(tmp_path):
     out = tmp_path / "bench.json"
     command = [sys.executable, "-m", "hhel_bringup.bench", "--duration", "0.05", "--json", str(out),
-               "--configurations", "reference", "composed+recorder", "processes",
+               "--configurations", "reference", "composed+recorder", "processes", "containers+recorder",
                "--realtime-modes", "composed", "--realtime-rates", "500",
                "--scaling", "--scaling-duration", "0.02", "--scaling-axles", "1", "2", "--scaling-rates", "500",
                "--markdown", "--batch-runs", "2", "--batch-stacks", "dac"]
     result = subprocess.run(command, capture_output=True, text=True, timeout=900, check=False)
     assert result.returncode == 0, result.stderr
     figures = json.loads(out.read_text())
-    assert set(figures["runs"]) == {"reference", "composed+recorder", "processes"}
+    assert set(figures["runs"]) == {"reference", "composed+recorder", "processes", "containers+recorder"}
+    hops = {name: run["hops"] for name, run in figures["runs"].items() if "hops" in run}
+    assert set(hops) == {"composed+recorder", "processes", "containers+recorder"} and hops["composed+recorder"] == {
+        "deliveries": 0, "sends": 0, "lockstep": 0}
+    assert hops["processes"]["lockstep"] == 4 and hops["containers+recorder"]["lockstep"] == 2
+    assert set(figures["hop_cost_us"]) == {"containers+recorder"} and "cross-process hops per step" in result.stdout
     for name, run in figures["runs"].items():
         assert RUN_FIELDS <= run.keys(), name
         assert run["simulated_s"] > 0 and run["cpu_s"] > 0 and run["peak_rss_mb"] > 10, name

@@ -24,6 +24,7 @@ from hhel_analysis.bag_reader import bag_summary, read_messages, read_run
 from hhel_analysis.reference_bag import run_reference_bag
 from hhel_bringup import graph
 from hhel_bringup.container import parse_nodes
+from hhel_bringup.hops import Hops, count_hops
 from hhel_msgs_py import contract
 from hhel_msgs_py.algorithm import AlgorithmNode
 from hhel_plant.failsafe import FailSafeSettings
@@ -149,3 +150,16 @@ def test_a_dead_container_is_reported_as_each_of_its_nodes_dead(tmp_path, monkey
     supervisor = graph.Supervisor([plant], tmp_path / "logs", dict(os.environ), FaultLog(), respawn=True)
     supervisor.children[0].wait(30)
     assert supervisor.check() == "container1 (holding /plant) exited with code 3"
+
+
+def test_cross_process_hops_follow_the_grouping():
+    scenario, wiring = graph.configure("paper", "smes-ablf")
+    assert count_hops(scenario, wiring, graph.GraphOptions(mode="composed")) == Hops(0, 0, 0)
+    # each of the second container's four axles: motor_state to its observer and controller,
+    # velocity and acceleration to its controller, demand to its seeker and controller, mu_hat and
+    # creep_ref to the recorder, torque_cmd to the plant and the recorder (10 deliveries); sent
+    # across: its motor_state, mu_hat, creep_ref and torque_cmd, and velocity, acceleration, demand once
+    assert count_hops(scenario, wiring, graph.GraphOptions(mode="containers")) == Hops(4 * 10, 4 * 4 + 3, 2)
+    alone = graph.GraphOptions(mode="containers", container_nodes=(("/plant", "/axle*"), ("/recorder",)))
+    assert count_hops(scenario, wiring, alone).lockstep == 0  # nothing waits for the recorder
+    assert count_hops(scenario, wiring, graph.GraphOptions(mode="processes")).lockstep == 4
