@@ -79,8 +79,9 @@ def test_killed_container_fails_its_axles_safe_then_is_respawned(tmp_path):
     events = {(event["node"], event["event"]) for event in yaml.safe_load(summary.info["hhel.faults"])}
     assert events == {(f"/axle{axle}/{role}", event) for axle in faults for role in ("observer", "seeker", "controller")
                       for event in ("exited", "respawned")}
-    clock = read_messages(bag, {contract.CLOCK})[contract.CLOCK]
-    assert len(clock) == 2001  # the plant's container ran on throughout
+    plant_topics = {contract.CLOCK, *(contract.axle_topic(a, contract.MOTOR_STATE) for a in range(1, AXLES + 1))}
+    for topic, messages in read_messages(bag, plant_topics).items():  # the plant's container ran on throughout
+        assert sorted(contract.step_of(m, 1000.0) for m in messages) == list(range(2001)), topic
     record = read_run(bag).record
     ramp = FailSafeSettings().ramp_rate * load_scenario(str(scenario)).control_period
     for axle, fault in faults.items():
