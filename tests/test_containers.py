@@ -23,6 +23,7 @@ from test_graph import assert_equals_reference
 from hhel_analysis.bag_reader import bag_summary, read_messages, read_run
 from hhel_analysis.reference_bag import run_reference_bag
 from hhel_bringup import graph
+from hhel_bringup.__main__ import main, parse_arguments
 from hhel_bringup.container import parse_nodes
 from hhel_bringup.hops import Hops, count_hops
 from hhel_msgs_py import contract
@@ -164,3 +165,20 @@ def test_cross_process_hops_follow_the_grouping():
     alone = graph.GraphOptions(mode="containers", container_nodes=(("/plant", "/axle*"), ("/recorder",)))
     assert count_hops(scenario, wiring, alone).lockstep == 0  # nothing waits for the recorder
     assert count_hops(scenario, wiring, graph.GraphOptions(mode="processes")).lockstep == 4
+
+
+@pytest.mark.parametrize("arguments,message", [
+    (["--container", "/plant"], "--container needs --mode containers"),
+    (["--mode", "containers", "--containers", "0"], "--containers must be at least 1, got 0"),
+    (["--mode", "composed", "--respawn"], "--respawn needs --mode processes or containers"),
+])
+def test_bad_grouping_options_are_refused(capsys, arguments, message):
+    with pytest.raises(SystemExit) as stopped:
+        parse_arguments(["--out", "unused", *arguments])
+    assert stopped.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_a_grouping_that_leaves_a_node_out_is_refused_before_any_node_starts(tmp_path, capsys):
+    code = main(["--mode", "containers", "--out", str(tmp_path / "run"), "--container", "/plant", "/axle*"])
+    assert code == 2 and "error: --container: node /recorder is in no container" in capsys.readouterr().err
+    assert not (tmp_path / "run" / "logs").exists()
