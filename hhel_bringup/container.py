@@ -7,16 +7,18 @@ observer, seeker, controller, ...) with its own --ros-args (namespace, parameter
 file), as `python -m hhel_plant --ros-args ...` or `python -m hhel_msgs_py.algorithm ROLE
 --ros-args ...` would take them; `--` ends one node's arguments. Every node is the same rclpy
 node class as in its own process; all of them run on one EventsExecutor in this process, as in
-the orchestrator's composed mode. The orchestrator's containers mode (`python -m hhel_bringup
---mode containers`) starts these processes; it builds the command line from the graph's specs
-(hhel_bringup.graph.Container).
+the orchestrator's composed mode (in real time, a plant on a thread and executor of its own, as
+there: its wall-clock ticks must not queue behind the axles' callbacks). The orchestrator's
+containers mode (`python -m hhel_bringup --mode containers`) starts these processes; it builds
+the command line from the graph's specs (hhel_bringup.graph.Container).
 
 The container spins until every node's work is done (the run ended on /hhel/status) or SIGINT /
 SIGTERM arrives, then its nodes report what they published as the composed graph's do
 (hhel_bringup.graph.stop_composed): with the recorder here, it drains the graph's reports and
 closes the bag; without it, the nodes first let every subscriber acknowledge their messages.
 SIGINT and SIGTERM stay caught until the process exits (the orchestrator's may come while the
-nodes are being torn down). Exit code 0 when stopped, 2 for bad arguments (a node name hhel has not, a bad parameter).
+nodes are being torn down). Exit code 0 when stopped, 2 for bad arguments (a node name hhel has
+not, a bad parameter).
 """
 
 from __future__ import annotations
@@ -31,8 +33,10 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from hhel_bringup.graph import NODES, node_class, stop_composed
+from hhel_bringup.graph import NODES, PlantThread, node_class, stop_composed
+from hhel_bringup.recorder import RecorderNode
 from hhel_msgs_py.middleware import use_profile
+from hhel_plant.node import PlantNode
 from hhel_spec.registry import registry
 
 SEPARATOR = "--"
@@ -80,10 +84,14 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # no global arguments: each node has its own
     executor = EventsExecutor()
     nodes = []
+    plant_threads: list[PlantThread] = []
     try:
         for cls, arguments in classes:
             nodes.append(cls(arguments))
-            executor.add_node(nodes[-1])
+            if isinstance(nodes[-1], PlantNode) and nodes[-1].realtime:
+                plant_threads.append(PlantThread(nodes[-1], nodes[-1].context))  # its clock must not queue
+            else:
+                executor.add_node(nodes[-1])
         discovery = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET").lower()
         nodes[0].get_logger().info(f"container of {', '.join(n.get_fully_qualified_name() for n in nodes)} started "
                                    f"in ROS_DOMAIN_ID={nodes[0].context.get_domain_id()} (discovery: {discovery})")
@@ -105,6 +113,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     finally:
+        for thread in plant_threads:
+            thread.stop()
+        for node in nodes:  # done, as a node's own process is: no more steps (a recorder here drains the rest)
+            if node in executor.get_nodes() and not isinstance(node, RecorderNode):
+                executor.remove_node(node)
         if nodes:
             stop_composed(executor, nodes)
         for node in nodes:
