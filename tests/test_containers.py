@@ -158,10 +158,10 @@ def test_cross_process_hops_follow_the_grouping():
     scenario, wiring = graph.configure("paper", "smes-ablf")
     assert count_hops(scenario, wiring, graph.GraphOptions(mode="composed")) == Hops(0, 0, 0)
     # each of the second container's four axles: motor_state to its observer and controller,
-    # velocity and acceleration to its controller, demand to its seeker and controller, mu_hat and
-    # creep_ref to the recorder, torque_cmd to the plant and the recorder (10 deliveries); sent
-    # across: its motor_state, mu_hat, creep_ref and torque_cmd, and velocity, acceleration, demand once
-    assert count_hops(scenario, wiring, graph.GraphOptions(mode="containers")) == Hops(4 * 10, 4 * 4 + 3, 2)
+    # velocity and acceleration to its controller, mu_hat and creep_ref to the recorder, torque_cmd
+    # to the plant and the recorder (8 deliveries); sent across: its motor_state, mu_hat, creep_ref
+    # and torque_cmd, and velocity and acceleration once (the paper has no demand topic)
+    assert count_hops(scenario, wiring, graph.GraphOptions(mode="containers")) == Hops(4 * 8, 4 * 4 + 2, 2)
     alone = graph.GraphOptions(mode="containers", container_nodes=(("/plant", "/axle*"), ("/recorder",)))
     assert count_hops(scenario, wiring, alone).lockstep == 0  # nothing waits for the recorder
     assert count_hops(scenario, wiring, graph.GraphOptions(mode="processes")).lockstep == 4
