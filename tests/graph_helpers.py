@@ -7,6 +7,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -111,19 +112,44 @@ def node_pid(domain_id: int, module: str, namespace: str = "") -> int:
     raise AssertionError(f"no process {module} {namespace} in domain {domain_id}")
 
 
-def wait_for_sim_time(domain_id: int, seconds: float, timeout: float = 300.0) -> None:
-    """Return once the run on `domain_id` publishes a /clock at or past `seconds` of sim time."""
+def wait_for_sim_time(domain_id: int, seconds: float, timeout: float = 300.0, hold: int | None = None) -> None:
+    """Return once the run on `domain_id` publishes a /clock at or past `seconds` of sim time.
+
+    With `hold`, the PID of a node process that the plant waits for in lock-step and that the
+    caller has SIGSTOPped before step 0: the probe lets it go (SIGCONT) once it sees the plant's
+    /clock publisher, so however slowly the probe starts on a loaded machine it cannot miss the
+    time, and stops it again (SIGSTOP) as soon as it sees `seconds`: the plant then waits for
+    it, and the sim time stays there until the caller acts (lateness is no fault in lock-step)."""
     script = (
-        "import sys, time, rclpy\n"
+        "import os, signal, sys, time, rclpy\n"
         "from rclpy.qos import QoSProfile, ReliabilityPolicy\n"
         "from rosgraph_msgs.msg import Clock\n"
         "rclpy.init(); node = rclpy.create_node('sim_time_probe'); seen = [0.0]\n"
         "node.create_subscription(Clock, '/clock', lambda m: seen.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9),"
         " QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))\n"
+        f"hold = {hold!r}\n"
+        "while hold is not None and node.count_publishers('/clock') == 0:\n"
+        "    rclpy.spin_once(node, timeout_sec=0.05)\n"
+        "if hold is not None:\n"
+        "    os.kill(hold, signal.SIGCONT)\n"
         f"while seen[0] < {seconds}:\n"
         "    rclpy.spin_once(node, timeout_sec=0.05)\n"
+        "if hold is not None:\n"
+        "    os.kill(hold, signal.SIGSTOP)\n"
     )
     subprocess.run([sys.executable, "-c", script], env=isolated_environment(domain_id), check=True, timeout=timeout)
+
+
+def started_node_pid(domain_id: int, module: str, namespace: str = "", timeout: float = 120.0) -> int:
+    """node_pid once the run on `domain_id` has started that node process (`timeout` [s] at most)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return node_pid(domain_id, module, namespace)
+        except AssertionError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.02)
 
 
 def communicate_all(runs: list[subprocess.Popen], timeout: float = 600.0) -> list[tuple[str, str]]:
@@ -136,12 +162,16 @@ def communicate_all(runs: list[subprocess.Popen], timeout: float = 600.0) -> lis
 def run_with_kill(out: Path, scenario: Path, module: str, namespace: str, at: float,
                   *args: str) -> tuple[int, str, str]:
     """A processes-mode run of `scenario` into `out` (--expect-faults and `args`) whose node
-    `module` of `namespace` is SIGKILLed at `at` s of sim time: its exit code, stdout, stderr."""
+    `module` of `namespace` is SIGKILLed at `at` s of sim time, however loaded the machine (the
+    node is held from its start until the probe is up, and at `at` until it is killed): its
+    exit code, stdout, stderr."""
     run = start_run(out, "--mode", "processes", "--scenario", str(scenario), "--expect-faults", *args)
     try:
         domain_id = read_domain(run)
-        wait_for_sim_time(domain_id, at)
-        os.kill(node_pid(domain_id, module, namespace), signal.SIGKILL)
+        target = started_node_pid(domain_id, module, namespace)
+        os.kill(target, signal.SIGSTOP)  # the run waits for it until the probe is up (wait_for_sim_time)
+        wait_for_sim_time(domain_id, at, hold=target)
+        os.kill(target, signal.SIGKILL)
         stdout, stderr = run.communicate(timeout=600)
     finally:
         if run.poll() is None:
