@@ -80,6 +80,15 @@ def stack_twins(scenario: Scenario, wiring: Wiring, count: int) -> tuple[Twin, T
     return twins["observer"], twins.get("seeker"), twins["controller"]
 
 
+def batch_wiring(scenarios: Sequence[Scenario], stack: str, observer: str | None = None,
+                 overrides: Mapping[str, str] | None = None) -> Wiring:
+    """The wiring of `stack` in a batch of `scenarios` (the first one's constant signals; they
+    share them, check_batch); BatchError if there is no scenario."""
+    if not scenarios:
+        raise BatchError("a batch needs at least one scenario")
+    return stack_wiring(scenarios[0], stack, observer, overrides)
+
+
 def check_batch(scenarios: Sequence[Scenario], wiring: Wiring) -> None:
     """BatchError unless the batch runner can run `scenarios` together with `wiring`."""
     if not scenarios:
@@ -105,7 +114,7 @@ def refusal(scenarios: Sequence[Scenario], stack: str, observer: str | None = No
     """Why the batch runner cannot run `scenarios` together with `stack` (its observer replaced
     by `observer`), the BatchError's message; None if it can."""
     try:
-        wiring = stack_wiring(scenarios[0], stack, observer)
+        wiring = batch_wiring(scenarios, stack, observer)
         check_batch(scenarios, wiring)
         stack_twins(scenarios[0], wiring, 1)
     except BatchError as error:
@@ -273,7 +282,7 @@ def run_batch(scenarios: Sequence[Scenario], stack: str, observer: str | None = 
     roles by `overrides`), all together; one RunResult per scenario, in order, as run_reference
     would give it (step_seconds: each run's share of the batch's step [s]). BatchError if the
     batch runner cannot run them together (check_batch)."""
-    wiring = stack_wiring(scenarios[0], stack, observer, overrides)
+    wiring = batch_wiring(scenarios, stack, observer, overrides)
     check_batch(scenarios, wiring)
     batch = build_batch(scenarios, wiring)
     step_seconds = []

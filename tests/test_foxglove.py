@@ -122,4 +122,4 @@ def test_a_taken_port_is_refused_before_anything_runs(tmp_path):
         assert taken.stderr.read().strip() == f"error: --foxglove {port}: 127.0.0.1:{port} is in use"
     reference = start_run(tmp_path / "reference", "--mode", "reference", "--foxglove")
     assert reference.wait(timeout=120) == 2
-    assert reference.stderr.read().strip() == "error: --foxglove needs a graph mode (composed or processes)"
+    assert reference.stderr.read().strip() == "error: --foxglove needs a graph mode (composed, processes or containers)"
