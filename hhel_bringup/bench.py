@@ -42,7 +42,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -154,15 +156,20 @@ def hop_costs(runs: dict[str, dict]) -> dict[str, float]:
     return costs
 
 
-def measure_floor_run(axles: int, control_rate: float, steps: int, record: bool) -> dict:
-    """The floor in this process (its own domain, localhost only), with or without the recording
-    subscriber: per-step figures."""
+def in_own_domain(measure: Callable[..., Any], *args: Any) -> Any:
+    """`measure(domain_id, *args)` in this process, in a ROS domain reserved for it, localhost only."""
     reservation = reserve_domain_id()
     try:
         apply_isolation(reservation.domain_id)
-        result = measure_floor(reservation.domain_id, axles, control_rate, steps, record)
+        return measure(reservation.domain_id, *args)
     finally:
         reservation.release()
+
+
+def measure_floor_run(axles: int, control_rate: float, steps: int, record: bool) -> dict:
+    """The floor in this process (its own domain, localhost only), with or without the recording
+    subscriber: per-step figures."""
+    result = in_own_domain(measure_floor, axles, control_rate, steps, record)
     stats = contract.step_statistics(result.step_seconds.tolist())
     return {"steps": stats["steps"], "wall_s": result.wall, "steps_per_s": stats["steps"] / result.wall,
             "step_p50_ms": stats["p50"] * 1e3, "step_p99_ms": stats["p99"] * 1e3, "step_mean_ms": stats["mean"] * 1e3}
@@ -172,12 +179,7 @@ def measure_realtime_floor_run(axles: int, control_rate: float, steps: int, reco
     """The real-time floor in this process (its own domain, localhost only) for `steps` periods at
     `control_rate` [Hz]: the real-time mode's figures (late share, plant overruns, answer times [ms])."""
     load = os.getloadavg()[0]
-    reservation = reserve_domain_id()
-    try:
-        apply_isolation(reservation.domain_id)
-        result = measure_realtime_floor(reservation.domain_id, axles, control_rate, steps, record)
-    finally:
-        reservation.release()
+    result = in_own_domain(measure_realtime_floor, axles, control_rate, steps, record)
     answers = contract.step_statistics(result.answer_seconds.tolist())
     return {"load_1min": load, "ticks": result.ticks, "wall_s": result.wall, "late_commands": result.late_commands,
             "deadline_miss_rate": result.deadline_miss_rate, "plant_overruns": result.overruns,

@@ -90,9 +90,8 @@ def batch_wiring(scenarios: Sequence[Scenario], stack: str, observer: str | None
 
 
 def check_batch(scenarios: Sequence[Scenario], wiring: Wiring) -> None:
-    """BatchError unless the batch runner can run `scenarios` together with `wiring`."""
-    if not scenarios:
-        raise BatchError("a batch needs at least one scenario")
+    """BatchError unless the batch runner can run `scenarios` (at least one: batch_wiring) together
+    with `wiring`."""
     first = scenarios[0]
     for scenario in scenarios:
         reason = unsupported(scenario)
