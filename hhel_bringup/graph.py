@@ -635,17 +635,16 @@ def watch(executor, monitor: MonitorNode, scenario: Scenario, supervisor: Superv
 def stop_composed(executor, nodes: list) -> None:
     """Every node of this process reports what it published; a recorder among them waits for the
     reports of every node of the graph (drain_timeout at most) and closes its bag (the node
-    processes do so when they get SIGINT). Without a recorder here (it runs in another process,
-    or on another host), the nodes first let every subscriber acknowledge what they published,
-    all within one REPORT_ACK_TIMEOUT: the process's exit would take the messages still being
-    repaired with it."""
+    processes do so when they get SIGINT). The nodes first let every subscriber acknowledge what
+    they published, all within one REPORT_ACK_TIMEOUT, a recorder here or not: the process's exit
+    would take the messages still being repaired with it, among them the plant's last /hhel/status
+    and /hhel/timing, which the orchestrator's monitor (another process in containers mode) reads."""
     recorders = [node for node in nodes if isinstance(node, RecorderNode)]
     others = [node for node in nodes if not isinstance(node, RecorderNode)]
-    if not recorders:
-        deadline = time.monotonic() + REPORT_ACK_TIMEOUT
-        for node in others:
-            if node.run_status["state"] != "waiting":
-                node.flush(max(0.0, deadline - time.monotonic()))
+    deadline = time.monotonic() + REPORT_ACK_TIMEOUT
+    for node in others:
+        if node.run_status["state"] != "waiting":
+            node.flush(max(0.0, deadline - time.monotonic()))
     for node in others:
         node.report(log=False, wait=False)
     for node in others:
