@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 from bag_helpers import assert_same_run
-from graph_helpers import canonical, graph_only
+from graph_helpers import assert_same_messages, graph_only
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
@@ -125,7 +125,4 @@ def test_graph_and_reference_bags_hold_the_same_messages(composed_runs, rails, t
     graph_summary, reference_summary = bag_summary(composed_runs["smes-ablf"] / "bag"), bag_summary(reference_bag)
     assert {t: s.type_name for t, s in graph_summary.topics.items() if t not in graph_only()} == {
         t: s.type_name for t, s in reference_summary.topics.items()}
-    graph, reference = canonical(composed_runs["smes-ablf"] / "bag"), canonical(reference_bag)
-    for topic, messages in reference.items():
-        assert len(graph[topic]) == len(messages), topic
-        assert graph[topic] == messages, f"{topic}: a message or its log time differs"
+    assert_same_messages(composed_runs["smes-ablf"] / "bag", reference_bag)

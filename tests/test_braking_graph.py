@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from graph_helpers import canonical, graph_only, run_with_kill, scenario_document, start_run
+from graph_helpers import assert_same_messages, run_with_kill, scenario_document, start_run
 from test_graph import assert_equals_reference
 
 from hhel_analysis.bag_reader import bag_summary, read_run
@@ -50,11 +50,7 @@ def test_braking_graph_equals_the_reference(tmp_path, name, stack, changes):
     assert_equals_reference(tmp_path / "run", stack, scenario)
     reference_bag = tmp_path / "reference"
     run_reference_bag(load_scenario(str(scenario)), stack, "ntsmo", reference_bag)
-    graph, reference = canonical(tmp_path / "run" / "bag"), canonical(reference_bag)
-    assert contract.DEMAND in reference
-    assert set(graph) - graph_only() == set(reference)
-    for topic, messages in reference.items():
-        assert graph[topic] == messages, f"{topic}: a message or its log time differs"
+    assert contract.DEMAND in assert_same_messages(tmp_path / "run" / "bag", reference_bag)
 
 
 def test_a_controller_killed_mid_brake_leaves_a_ramped_down_brake_without_wheel_lock(tmp_path):

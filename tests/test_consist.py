@@ -20,9 +20,8 @@ import yaml
 from bag_helpers import assert_same_run
 from conftest import reference_run, scenario_run
 from graph_helpers import (
-    canonical,
+    assert_same_messages,
     communicate_all,
-    graph_only,
     run_with_kill,
     scenario_document,
     shortened_scenario,
@@ -139,8 +138,9 @@ def test_a_locomotive_starts_behind_the_head_of_the_train():
         build_plant(scenario, None)
 
 
-def assert_equals_consist_reference(out, scenario_path):
-    reference = run_reference(load_scenario(str(scenario_path)), "smes-ablf", "ntsmo").record
+def assert_equals_consist_reference(out, scenario_path, reference: RunRecord | None = None):
+    """The run in `out` equals the reference run of its scenario (`reference` if made already) bit for bit."""
+    reference = reference or run_reference(load_scenario(str(scenario_path)), "smes-ablf", "ntsmo").record
     graph = RunRecord.read_csv(out / "timeseries.csv")
     for name, array in reference.numeric_arrays().items():
         np.testing.assert_array_equal(getattr(graph, name), array, err_msg=f"{name} differs from the reference")
@@ -156,7 +156,9 @@ def test_the_consist_graph_equals_the_reference(tmp_path):
     out, err = run.communicate(timeout=600)
     assert run.returncode == 0, err
     assert "every published message is in the bag" in out
-    assert_equals_consist_reference(tmp_path / "run", scenario)
+    reference_bag = tmp_path / "reference"
+    reference = run_reference_bag(load_scenario(str(scenario)), "smes-ablf", "ntsmo", reference_bag).record
+    assert_equals_consist_reference(tmp_path / "run", scenario, reference)
     summary = bag_summary(tmp_path / "run" / "bag")
     for topic in ("/clock", "/train/odometry", "/train/acceleration", "/loco1/locomotive/traction",
                   "/loco2/locomotive/velocity", "/loco2/axle8/torque_cmd", "/loco1/diagnostics"):
@@ -169,12 +171,7 @@ def test_the_consist_graph_equals_the_reference(tmp_path):
     assert [yaml.safe_load(m.data)["state"] for m in statuses["/hhel/status"]] == ["waiting", "running", "finished"]
     run_json = json.loads((tmp_path / "run" / "run.json").read_text())
     assert run_json["locomotives"] == 2 and sorted(run_json["plants"]) == ["1", "2"]
-    reference_bag = tmp_path / "reference"
-    run_reference_bag(load_scenario(str(scenario)), "smes-ablf", "ntsmo", reference_bag)
-    graph, reference = canonical(tmp_path / "run" / "bag"), canonical(reference_bag)
-    assert set(graph) - graph_only(2) == set(reference)
-    for topic, messages in reference.items():
-        assert graph[topic] == messages, f"{topic}: a message or its log time differs"
+    assert_same_messages(tmp_path / "run" / "bag", reference_bag, locomotive_count=2)
 
 
 def test_realtime_is_refused_for_a_consist(tmp_path):

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from graph_helpers import canonical, graph_only, run_with_kill, shortened_scenario, start_run
+from graph_helpers import assert_same_messages, run_with_kill, shortened_scenario, start_run
 from test_faults import FaultLog
 from test_graph import assert_equals_reference
 
@@ -52,10 +52,7 @@ def test_containers_graph_equals_the_reference_bag_included(tmp_path, grouping, 
     assert metrics["config"]["mode"] == "containers" and metrics["config"]["lost"] == {}
     reference_bag = tmp_path / "reference"
     run_reference_bag(load_scenario(str(scenario)), "smes-ablf", "ntsmo", reference_bag)
-    bag, reference = canonical(tmp_path / "run" / "bag"), canonical(reference_bag)
-    assert set(bag) - graph_only() == set(reference)
-    for topic, messages in reference.items():
-        assert bag[topic] == messages, f"{topic}: a message or its log time differs"
+    assert_same_messages(tmp_path / "run" / "bag", reference_bag)
     assert {log.name for log in (tmp_path / "run" / "logs").iterdir()} == logs  # one log per container
 
 

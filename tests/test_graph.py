@@ -18,7 +18,15 @@ import pytest
 import rclpy
 import yaml
 from conftest import reference_run
-from graph_helpers import CONFIG, processes_of_domain, read_domain, shortened_paper, start_run
+from graph_helpers import (
+    CONFIG,
+    processes_of_domain,
+    read_domain,
+    shortened_paper,
+    shortened_scenario,
+    start_run,
+    wait_for_sim_time,
+)
 
 from hhel_analysis.bag_reader import bag_summary, read_messages
 from hhel_bringup.isolation import isolated_environment, reserve_domain_id
@@ -105,8 +113,12 @@ def graph_endpoints(domain_id: int, topics: dict[str, int]) -> dict[str, list[st
                 os.environ[key] = value
 
 
+INSPECTED_AXLES = 4
+"""Axles of the inspected processes-mode run: three interpreters each."""
+
+
 def test_running_graph_is_inspectable_and_ctrl_c_leaves_nothing(tmp_path):
-    scenario = shortened_paper(tmp_path / "long.yaml", 15.0)
+    scenario = shortened_scenario("paper", tmp_path / "long.yaml", 15.0, {"axle_count": INSPECTED_AXLES})
     run = start_run(tmp_path / "run", "--mode", "processes", "--scenario", str(scenario))
     try:
         domain_id = read_domain(run)
@@ -120,13 +132,13 @@ def test_running_graph_is_inspectable_and_ctrl_c_leaves_nothing(tmp_path):
         printed = yaml.safe_load(echo.stdout[: -len("---\n")])
         assert set(printed) == {"header", "vector"} and isinstance(printed["vector"]["x"], float)
         # only the recorder reads the truth
-        truth_topics = [contract.axle_topic(a, contract.TRUTH) for a in range(1, 9)]
+        truth_topics = [contract.axle_topic(a, contract.TRUTH) for a in range(1, INSPECTED_AXLES + 1)]
         subscribers = graph_endpoints(domain_id, {**dict.fromkeys(truth_topics, 1), "/axle3/mu_hat": 3})
         for topic in truth_topics:
             assert subscribers[topic] == [contract.RECORDER], topic
         assert {"/axle3/seeker", "/axle3/controller"} <= set(subscribers["/axle3/mu_hat"])
         children = [pid for pid in processes_of_domain(domain_id) if pid != run.pid]
-        assert len(children) == 26  # plant, recorder + 8 x (observer, seeker, controller)
+        assert len(children) == 2 + 3 * INSPECTED_AXLES  # plant, recorder + (observer, seeker, controller) per axle
         os.killpg(run.pid, signal.SIGINT)
         code, _, err = finish(run, timeout=60)
     finally:
@@ -155,8 +167,7 @@ def test_sigterm_closes_the_bag_readable_up_to_that_point(tmp_path):
     scenario = shortened_paper(tmp_path / "long.yaml", 15.0)
     run = start_run(tmp_path / "run", "--scenario", str(scenario))
     try:
-        read_domain(run)
-        time.sleep(8.0)
+        wait_for_sim_time(read_domain(run), 1.0)
         run.send_signal(signal.SIGTERM)  # the orchestrator only, as a service manager would
         code, out, err = finish(run, timeout=120)
     finally:

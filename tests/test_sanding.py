@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import rogue_nodes
 import yaml
-from graph_helpers import canonical, graph_only, read_domain, run_with_kill, scenario_document, start_run
+from graph_helpers import assert_same_messages, read_domain, run_with_kill, scenario_document, start_run
 from test_graph import assert_equals_reference
 
 from hhel_analysis.bag_reader import read_messages, read_run
@@ -135,11 +135,8 @@ def test_a_sanded_graph_equals_the_reference(tmp_path, name, stack, surface, cha
     assert_equals_reference(tmp_path / "run", stack, scenario)
     reference_bag = tmp_path / "reference"
     run_reference_bag(load_scenario(str(scenario)), stack, "ntsmo", reference_bag)
-    graph, expected = canonical(tmp_path / "run" / "bag"), canonical(reference_bag)
-    assert len(expected[contract.SAND_CMD]) == len(reference.time) + 1  # every step's command, t_N's too
-    assert set(graph) - graph_only() == set(expected)
-    for topic, messages in expected.items():
-        assert graph[topic] == messages, f"{topic}: a message or its log time differs"
+    counts = assert_same_messages(tmp_path / "run" / "bag", reference_bag)
+    assert counts[contract.SAND_CMD] == len(reference.time) + 1  # every step's command, t_N's too
 
 
 KILL_AT = 0.8
