@@ -24,7 +24,15 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-from graph_helpers import mounted, processes_of_domain, read_domain, shortened_paper, start_run, wait_for_sim_time
+from graph_helpers import (
+    mounted,
+    processes_of_domain,
+    read_domain,
+    shortened_paper,
+    shortened_scenario,
+    start_run,
+    wait_for_sim_time,
+)
 from mcap.exceptions import EndOfFile
 from mcap.stream_reader import StreamReader
 from test_recover import STEP_TOPICS, written
@@ -43,6 +51,8 @@ FAIL_AT = 0.5
 """Sim time [s] at which the output folder fails (a few 1 MiB chunks of the bag are on disk)."""
 DISK = "size=20m"
 """A tmpfs with room for the start-up check of a DURATION run."""
+PROCESSES_AXLES = 4
+"""Axles of a processes-mode run (three interpreters each; the composed runs have the paper's eight)."""
 RECOVER = re.compile(r"run: (python -m hhel_analysis recover (\S+))$", re.MULTILINE)
 
 
@@ -64,9 +74,10 @@ def unmount(path: Path) -> None:
 
 
 def graph_run(tmp_path: Path, out: Path, mode: str, breaking: Callable[[], None]) -> tuple[int, str, str, int]:
-    """A DURATION paper run into `out` in `mode`; `breaking()` once it reached FAIL_AT; (exit code,
-    stdout, stderr, domain) once it ended."""
-    scenario = shortened_paper(tmp_path / f"{mode}.yaml", DURATION)
+    """A DURATION paper run into `out` in `mode` (PROCESSES_AXLES axles in processes mode);
+    `breaking()` once it reached FAIL_AT; (exit code, stdout, stderr, domain) once it ended."""
+    axles = {"axle_count": PROCESSES_AXLES} if mode == "processes" else None
+    scenario = shortened_scenario("paper", tmp_path / f"{mode}.yaml", DURATION, axles)
     run = start_run(out, "--mode", mode, "--scenario", str(scenario))
     try:
         domain = read_domain(run)
