@@ -101,7 +101,8 @@ class ContactLaws:
 
     Exponential axles use the closed form of AdhesionCurve.coefficient on the arrays a, b, c;
     Polach axles (indices `polach`, None if there are none; `only_polach` if that is every axle)
-    take `polach_adhesion`. v_opt and mu_max of the exponential axles are computed once.
+    take `polach_adhesion`; `adhesion` evaluates every axle. v_opt and mu_max of the exponential
+    axles are computed once, and so are the negated rates -a, -b, -B the exponentials take.
     """
 
     def __init__(self, curves: tuple[Curve, ...]) -> None:
@@ -110,13 +111,14 @@ class ContactLaws:
         self.a = np.array([c.a if e else 0.0 for c, e in zip(curves, exponential)])
         self.b = np.array([c.b if e else 0.0 for c, e in zip(curves, exponential)])
         self.c = np.array([c.c if e else 0.0 for c, e in zip(curves, exponential)])
+        self._negative_a, self._negative_b = -self.a, -self.b
         self._fixed = [c.optimum(0.0) if e else None for c, e in zip(curves, exponential)]
         polach = [c for c in curves if isinstance(c, PolachCurve)]
         self.polach = np.flatnonzero(np.logical_not(exponential)) if polach else None
         self.only_polach = len(polach) == len(curves)
         if polach:
             p = [c.parameters for c in polach]
-            self._decay = np.array([q.B for q in p])
+            self._negative_decay = -np.array([q.B for q in p])
             self._sliding = np.array([q.mu0 * (1.0 - q.A) for q in p])
             self._limit = np.array([q.mu0 * q.A for q in p])
             self._stiffness = np.array([c.stiffness for c in polach])
@@ -125,10 +127,25 @@ class ContactLaws:
             self._k_s = np.array([q.k_s for q in p])
             self._gain = np.array([2.0 / math.pi * c.scale for c in polach])
 
+    def adhesion(self, creep: np.ndarray, vehicle_speed: float) -> np.ndarray:
+        """mu [-] per axle at creep speed v_s [m/s] (odd in v_s) and train speed v_t [m/s]."""
+        magnitude = np.abs(creep)
+        if self.only_polach:
+            return self.polach_adhesion(creep, magnitude, vehicle_speed)
+        mu = self.exponential_adhesion(creep, magnitude)
+        if self.polach is not None:
+            mu[self.polach] = self.polach_adhesion(creep[self.polach], magnitude[self.polach], vehicle_speed)
+        return mu
+
+    def exponential_adhesion(self, creep: np.ndarray, magnitude: np.ndarray) -> np.ndarray:
+        """mu [-] of every axle by the exponential law at creep v_s [m/s], |v_s| = `magnitude`
+        (meaningful on the exponential axles only)."""
+        return np.sign(creep) * self.c * (np.exp(self._negative_a * magnitude) - np.exp(self._negative_b * magnitude))
+
     def polach_adhesion(self, creep: np.ndarray, magnitude: np.ndarray, vehicle_speed: float) -> np.ndarray:
         """mu [-] of the Polach axles (in index order) at their creep v_s [m/s], |v_s| = `magnitude`,
         and train speed v_t [m/s]."""
-        friction = self._sliding * np.exp(-self._decay * magnitude) + self._limit
+        friction = self._sliding * np.exp(self._negative_decay * magnitude) + self._limit
         eps = self._stiffness * magnitude / (np.maximum(abs(vehicle_speed), self._min_speed) * friction)
         y = self._k_a * eps
         return np.sign(creep) * self._gain * friction * (y / (1.0 + y * y) + np.arctan(self._k_s * eps))

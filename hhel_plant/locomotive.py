@@ -448,30 +448,21 @@ class Locomotive:
 
     def _contact(self, motor_speed: np.ndarray, vehicle_speed: float):
         """(creep speed [m/s], mu [-]) per axle for the current surfaces (odd in v_s)."""
-        laws = self._curves
         creep = motor_speed * self._speed_ratio - vehicle_speed
-        magnitude = np.abs(creep)
-        if laws.polach is None:
-            mu = np.sign(creep) * laws.c * (np.exp(-laws.a * magnitude) - np.exp(-laws.b * magnitude))
-        elif laws.only_polach:
-            mu = laws.polach_adhesion(creep, magnitude, vehicle_speed)
-        else:
-            mu = np.sign(creep) * laws.c * (np.exp(-laws.a * magnitude) - np.exp(-laws.b * magnitude))
-            mu[laws.polach] = laws.polach_adhesion(creep[laws.polach], magnitude[laws.polach], vehicle_speed)
-        return creep, mu
+        return creep, self._curves.adhesion(creep, vehicle_speed)
 
     def derivatives(self, motor_speed: np.ndarray, vehicle_speed: float, torque: np.ndarray):
         """Right-hand side: (d omega_m/dt [rad/s^2], dv_t/dt [m/s^2], dx/dt [m/s])."""
-        return self._rates(motor_speed, vehicle_speed, torque)[:3]
+        return self._rates(motor_speed, vehicle_speed, torque * self._torque_factor)[:3]
 
-    def _rates(self, motor_speed: np.ndarray, vehicle_speed: float, torque: np.ndarray):
-        """derivatives() and the tractive force sum_i mu_i W_i g [N]; dv_t/dt is the train's a_k in a consist."""
+    def _rates(self, motor_speed: np.ndarray, vehicle_speed: float, shaft_torque: np.ndarray):
+        """derivatives() at the torque on the shafts f_i T_m [N m], and the tractive force
+        sum_i mu_i W_i g [N]; dv_t/dt is the train's a_k in a consist."""
         p = self.parameters
-        _, mu = self._contact(motor_speed, vehicle_speed)
-        shaft_torque = torque * self._torque_factor
+        mu = self._curves.adhesion(motor_speed * self._speed_ratio - vehicle_speed, vehicle_speed)
         if self._transfer is None:
             motor_acceleration = (shaft_torque - mu * self._load_torque_per_adhesion) / self._motor_inertia
-            traction = float(np.sum(mu)) * p.axle_load * p.gravity
+            traction = float(np.add.reduce(mu)) * p.axle_load * p.gravity
         else:
             motor_acceleration = (shaft_torque - mu * self._load_torque) / self._motor_inertia
             traction = float(np.dot(mu, self.axle_load)) * p.gravity
@@ -567,18 +558,20 @@ class Locomotive:
             report = StepReport(applied_torque=self.drive.respond(limited.applied_torque), saturated=limited.saturated)
         torque = report.applied_torque
         h = self.control_period / self.substeps
+        half, sixth = 0.5 * h, h / 6.0
+        shaft_torque = torque * self._torque_factor
         omega, v, x = self.motor_speed, self.vehicle_speed, self.distance
         impulse = 0.0
         f = self._rates
         for _ in range(self.substeps):
-            k1w, k1v, k1x, f1 = f(omega, v, torque)
-            k2w, k2v, k2x, f2 = f(omega + 0.5 * h * k1w, v + 0.5 * h * k1v, torque)
-            k3w, k3v, k3x, f3 = f(omega + 0.5 * h * k2w, v + 0.5 * h * k2v, torque)
-            k4w, k4v, k4x, f4 = f(omega + h * k3w, v + h * k3v, torque)
-            omega = omega + h / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w)
-            v = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
-            x = x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-            impulse += h / 6.0 * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
+            k1w, k1v, k1x, f1 = f(omega, v, shaft_torque)
+            k2w, k2v, k2x, f2 = f(omega + half * k1w, v + half * k1v, shaft_torque)
+            k3w, k3v, k3x, f3 = f(omega + half * k2w, v + half * k2v, shaft_torque)
+            k4w, k4v, k4x, f4 = f(omega + h * k3w, v + h * k3v, shaft_torque)
+            omega = omega + sixth * (k1w + 2.0 * k2w + 2.0 * k3w + k4w)
+            v = v + sixth * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+            x = x + sixth * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+            impulse += sixth * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
         self.motor_speed, self.vehicle_speed, self.distance = omega, v, x
         self.mean_traction = impulse / self.control_period
         self.applied_torque = torque
