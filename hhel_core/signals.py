@@ -30,6 +30,7 @@ geometry_msgs/Vector3Stamped on /axleN/<name>).
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 
 
@@ -47,6 +48,12 @@ class Signal:
     def __post_init__(self) -> None:
         if not self.name.isidentifier() or not self.quantities or len(self.units) != len(self.quantities):
             raise ValueError(f"signal {self.name!r}: needs an identifier name and one unit per quantity")
+        object.__setattr__(self, "_attributes", operator.attrgetter(*self.quantities))
+
+    def attributes(self, value: object) -> tuple:
+        """The attributes of `value` named after this signal's quantities, in their order."""
+        attributes = self._attributes(value)
+        return (attributes,) if len(self.quantities) == 1 else attributes
 
 
 MOTOR_STATE = Signal("motor_state", ("motor_speed", "applied_torque"), ("rad/s", "N m"),
@@ -91,10 +98,10 @@ def quantities_of(signal: Signal, value) -> tuple[float, ...]:
     elif isinstance(value, tuple) and not hasattr(value, "_fields"):
         values = value
     else:
-        values = tuple(getattr(value, name) for name in signal.quantities)
+        values = signal.attributes(value)
     if len(values) != len(signal.quantities):
         raise ValueError(f"{signal.name}: expected {len(signal.quantities)} values {signal.quantities}, got {values!r}")
-    return tuple(float(v) for v in values)
+    return tuple(map(float, values))
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,9 @@ class AxleStack:
         self.parameters = {node.role: step_parameters(self.cores[node.role], node) for node in wiring.nodes}
         self.constants = {q: v for node in wiring.nodes for q, v in node.constants.items()}
         """Quantity -> value of the signals the run holds constant, as every node steps with them."""
+        self._steps = tuple((node.role, self.cores[node.role].step, self.parameters[node.role], node.output)
+                            for node in wiring.nodes)
+        """(role, its core's step, the quantities it takes, its output signal) per node, in step order."""
 
     def step(self, motor_speed: float, applied_torque: float, vehicle_speed: float,
              vehicle_acceleration: float, demand: float = 1.0) -> AxleOutput:
@@ -53,9 +56,9 @@ class AxleStack:
                   "creep_speed": measured_creep_speed(motor_speed, vehicle_speed, self.speed_per_motor_speed),
                   **self.constants}
         signals, results = {}, {}
-        for node in self.wiring.nodes:
-            result = self.cores[node.role].step(**{name: values[name] for name in self.parameters[node.role]})
-            published = quantities_of(node.output, result)
-            values.update(zip(node.output.quantities, published))
-            signals[node.output.name], results[node.role] = published, result
+        for role, step, parameters, output in self._steps:
+            result = step(**{name: values[name] for name in parameters})
+            published = quantities_of(output, result)
+            values.update(zip(output.quantities, published))
+            signals[output.name], results[role] = published, result
         return AxleOutput(signals, results, results[self.wiring.commander])
