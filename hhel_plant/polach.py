@@ -154,7 +154,7 @@ def _optimum(curve: PolachCurve, speed: float) -> tuple[float, float]:
     low, high = math.log(grid[max(best - 1, 0)]), math.log(grid[best + 1])
 
     def mu(log_w: float) -> float:
-        return float(curve.coefficient(math.exp(log_w), speed))
+        return _slip_coefficient(curve, math.exp(log_w), speed)
 
     while high - low > 1e-9:
         left, right = high - GOLDEN * (high - low), low + GOLDEN * (high - low)
@@ -164,6 +164,18 @@ def _optimum(curve: PolachCurve, speed: float) -> tuple[float, float]:
             low = left
     v_opt = math.exp(0.5 * (low + high))
     return v_opt, mu(math.log(v_opt))
+
+
+def _slip_coefficient(curve: PolachCurve, slip: float, speed: float) -> float:
+    """float(curve.coefficient(slip, speed)) [-] at one slip velocity w > 0 [m/s] and train speed
+    V [m/s]: the same operations in the same order on Python floats (the same IEEE doubles as
+    numpy's scalars), with numpy's exp and arctan as coefficient's, so the same bits; without
+    the array machinery that made each point of the golden section cost a few microseconds."""
+    p = curve.parameters
+    friction = p.mu0 * (1.0 - p.A) * float(np.exp(-p.B * slip)) + p.mu0 * p.A
+    eps = curve.stiffness * slip / (max(abs(speed), p.min_speed) * friction)
+    y = p.k_a * eps
+    return 2.0 / math.pi * curve.scale * friction * (y / (1.0 + y * y) + float(np.arctan(p.k_s * eps)))
 
 
 def polach_curve(name: str, parameters: PolachParameters, wheel_load: float) -> PolachCurve:
