@@ -52,6 +52,9 @@ import numpy as np
 
 SLIP_RANGE = (1e-6, 100.0)
 """Slip velocities [m/s] searched for the maximum of a Polach curve."""
+SLIP_GRID = np.geomspace(*SLIP_RANGE, 801)
+"""The log-spaced grid [m/s] of SLIP_RANGE on which the search starts (read-only)."""
+SLIP_GRID.flags.writeable = False
 
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
@@ -146,12 +149,11 @@ class PolachCurve:
 @lru_cache(maxsize=4096)
 def _optimum(curve: PolachCurve, speed: float) -> tuple[float, float]:
     """Grid on log w, then golden section around the best grid point."""
-    grid = np.geomspace(*SLIP_RANGE, 801)
-    values = curve.coefficient(grid, speed)
+    values = curve.coefficient(SLIP_GRID, speed)
     best = int(np.argmax(values))
-    if best == len(grid) - 1:
+    if best == len(SLIP_GRID) - 1:
         raise ValueError(f"surface {curve.name!r}: no adhesion maximum below {SLIP_RANGE[1]} m/s of slip")
-    low, high = math.log(grid[max(best - 1, 0)]), math.log(grid[best + 1])
+    low, high = math.log(SLIP_GRID[max(best - 1, 0)]), math.log(SLIP_GRID[best + 1])
 
     def mu(log_w: float) -> float:
         return _slip_coefficient(curve, math.exp(log_w), speed)
