@@ -19,6 +19,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -56,16 +57,44 @@ PROCESSES_AXLES = 4
 RECOVER = re.compile(r"run: (python -m hhel_analysis recover (\S+))$", re.MULTILINE)
 
 
-def fill(disk: Path) -> Path:
-    """Take every free byte of the file system of `disk` with one file; its path."""
-    filler = disk / "filler"
-    with open(filler, "wb", buffering=0) as file:
+class FullDisk:
+    """A file system something else keeps full: fill() takes every free byte with one file, and
+    until stop() a thread takes every byte freed later (a failed bag close cuts its pending
+    chunk, which would leave room for run.json)."""
+
+    def __init__(self, disk: Path) -> None:
+        self.filler = disk / "filler"
+        self.stopped = threading.Event()
+        self.thread: threading.Thread | None = None
+
+    def fill(self) -> None:
+        """Take every free byte now, and keep taking what is freed."""
+        file = open(self.filler, "wb", buffering=0)
+        self.take(file)
+        self.thread = threading.Thread(target=self.keep, args=(file,), daemon=True)
+        self.thread.start()
+
+    @staticmethod
+    def take(file) -> None:
+        """Write 1 MiB blocks to `file` until the file system has no byte left."""
         try:
             while True:
-                file.write(bytes(2**20))
+                file.write(bytes(2**20))  # a partial write takes the last bytes, the next one fails
         except OSError as error:
             assert error.errno == errno.ENOSPC
-    return filler
+
+    def keep(self, file) -> None:
+        """Take what is freed, every millisecond, until stopped; then close `file`."""
+        with file:
+            while not self.stopped.wait(0.001):
+                self.take(file)
+
+    def stop(self) -> None:
+        """Stop keeping the disk full and free it."""
+        self.stopped.set()
+        if self.thread is not None:
+            self.thread.join()
+        self.filler.unlink(missing_ok=True)
 
 
 def unmount(path: Path) -> None:
@@ -126,10 +155,11 @@ def test_a_full_disk_mid_run_stops_the_graph_and_the_bag_is_recovered_once_there
     reasons = [mounted(disk, DISK) for disk in disks.values()]
     if any(reasons):
         pytest.skip(next(filter(None, reasons)))
+    full = {mode: FullDisk(disk) for mode, disk in disks.items()}
     try:
         with ThreadPoolExecutor(len(disks)) as pool:  # both at once: the suite's time
             results = dict(zip(disks, pool.map(
-                lambda mode: graph_run(tmp_path, disks[mode] / "run", mode, lambda: fill(disks[mode])), disks)))
+                lambda mode: graph_run(tmp_path, disks[mode] / "run", mode, full[mode].fill), disks)))
         for mode, disk in disks.items():
             code, stdout, stderr, domain = results[mode]
             bag = disk / "run" / "bag"
@@ -137,11 +167,12 @@ def test_a_full_disk_mid_run_stops_the_graph_and_the_bag_is_recovered_once_there
             assert f"cannot write {disk / 'run' / 'run.json'}: No space left on device" in stderr
             assert not (disk / "run" / "run.json").exists()  # nothing half-written left
             assert f"kept: {bag}, unfinished (no metadata.yaml)" in stderr
-            (disk / "filler").unlink()
+            full[mode].stop()
             recover(stderr, bag)
             check_contiguous(bag, reached)
     finally:
-        for disk in disks.values():
+        for mode, disk in disks.items():
+            full[mode].stop()
             if disk.is_mount():
                 unmount(disk)
 
