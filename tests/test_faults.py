@@ -2,7 +2,7 @@
 
 Each of an axle's three nodes (observer, seeker, controller) is killed in its own run: the
 killed axle goes to the fail-safe torque ramp with ERROR on /diagnostics naming its node, the
-other axle runs on; --respawn hands the axle back to a new process without a skid (the axle's
+other seven run on; --respawn hands the axle back to a new process without a skid (the axle's
 surviving nodes cold-start too); with --on-fault stop the run ends cleanly; the bag keeps every
 message around the fault.
 """
@@ -25,11 +25,9 @@ from hhel_spec.runner import run_reference
 from hhel_spec.scenario import load_scenario
 
 KILL_AT = 1.5  # s of sim time
-AXLES = 2
-"""Axles of the runs: one process per node, so each axle costs three interpreters; two are
+AXLES = 4
+"""Axles of the runs: one process per node, so each axle costs three interpreters; four are
 enough to show a fault staying on its own axle."""
-KILLED = 2
-"""The axle whose node is killed."""
 
 
 def run_killing(tmp_path, module: str, namespace: str, *args: str):
@@ -49,23 +47,23 @@ def steps_of(bag, *topics: str) -> dict[str, list[int]]:
                                                 ("seeker", "seeker", contract.CREEP_REF),
                                                 ("controller", "controller", contract.TORQUE_CMD)])
 def test_killed_node_fail_safe_then_respawned_without_skid(tmp_path, module, node, output):
-    code, out, err, scenario_path = run_killing(tmp_path, module, f"/axle{KILLED}", "--respawn")
+    code, out, err, scenario_path = run_killing(tmp_path, module, "/axle3", "--respawn")
     assert code == 0, err
     run = json.loads((tmp_path / "run" / "run.json").read_text())
     [fault] = run["faults"]
-    assert fault["axle"] == KILLED and f"/axle{KILLED}/{node} exited with code -9" in fault["reason"]
+    assert fault["axle"] == 3 and f"/axle3/{node} exited with code -9" in fault["reason"]
     assert fault["resumed_step"] is not None and fault["resumed_step"] > fault["step"] >= KILL_AT * 1000 - 50
-    assert f"faults: axle {KILLED} fail-safe from step" in out
+    assert "faults: axle 3 fail-safe from step" in out
     bag = tmp_path / "run" / "bag"
     summary = bag_summary(bag)
     assert summary.count_differences() == {} and "back under control" in summary.info["hhel.outcome"]
     # every plant message of every step, before, during and after the fault
     plant_topics = (contract.CLOCK, *(contract.axle_topic(a, contract.MOTOR_STATE) for a in range(1, AXLES + 1)))
-    steps = steps_of(bag, contract.axle_topic(KILLED, output), *plant_topics)
+    steps = steps_of(bag, contract.axle_topic(3, output), *plant_topics)
     for topic in plant_topics:
         assert steps[topic] == list(range(3001)), topic
     # the dead node's messages up to its death and the new one's from its start: one gap
-    published = steps[contract.axle_topic(KILLED, output)]
+    published = steps[contract.axle_topic(3, output)]
     gaps = [(a, b) for a, b in zip(published, published[1:]) if b != a + 1]
     # (the plant learns of the death a few steps after it; the last messages of a SIGKILLed
     # publisher may die with it)
@@ -73,34 +71,34 @@ def test_killed_node_fail_safe_then_respawned_without_skid(tmp_path, module, nod
     # ERROR on /diagnostics naming the axle's dead node, the others not in error
     errors = [(s.name, s.message) for d in read_messages(bag, {contract.DIAGNOSTICS})[contract.DIAGNOSTICS]
               for s in d.status if s.level == 2]
-    assert errors and {name for name, _ in errors} == {contract.drive_status_name(KILLED)}
-    assert all(m.startswith(f"fail-safe torque ramp-down: node /axle{KILLED}/{node} exited") for _, m in errors)
+    assert errors and {name for name, _ in errors} == {contract.drive_status_name(3)}
+    assert all(m.startswith(f"fail-safe torque ramp-down: node /axle3/{node} exited") for _, m in errors)
     record = read_run(bag).record
     scenario = load_scenario(str(scenario_path))
     k0, k1 = fault["step"], fault["resumed_step"]
     # the fail-safe law: |T_m| ramps down at the documented rate, to zero, before the hand-back
-    applied = record.torque[k0:k1, KILLED - 1]
+    applied = record.torque[k0:k1, 2]
     ramp = FailSafeSettings().ramp_rate * scenario.control_period
     assert np.all(np.diff(applied) <= 1e-9) and np.all(np.diff(applied) >= -ramp - 1e-9) and applied[-1] == 0.0
     # no skid anywhere, and after the hand-back the creep stays inside the ABLF's barrier and within
     # the SMES's own dither around v_opt of an undisturbed run
     assert np.all(record.creep_speed < record.v_opt + SKID_MARGIN)
     kb = scenario.gains["ablf"].kb
-    assert np.nanmax(record.creep_error[k1:, KILLED - 1]) < kb
+    assert np.nanmax(record.creep_error[k1:, 2]) < kb
     undisturbed = run_reference(scenario, "smes-ablf", "ntsmo").record
     dither = np.max(undisturbed.creep_speed - undisturbed.v_opt)
-    assert np.max(record.creep_speed[k1:, KILLED - 1] - record.v_opt[k1:, KILLED - 1]) <= dither * 1.1
-    # the other axle kept its controller throughout
-    assert run["commands"]["fail_safe_periods"] == [k1 - k0 if axle == KILLED else 0 for axle in range(1, AXLES + 1)]
+    assert np.max(record.creep_speed[k1:, 2] - record.v_opt[k1:, 2]) <= dither * 1.1
+    # the other axles kept their controller throughout
+    assert run["commands"]["fail_safe_periods"] == [0, 0, k1 - k0, 0]
 
 
 def test_stop_policy_ends_the_run_cleanly(tmp_path):
-    code, out, err, _ = run_killing(tmp_path, "controller", f"/axle{KILLED}", "--on-fault", "stop")
+    code, out, err, _ = run_killing(tmp_path, "controller", "/axle4", "--on-fault", "stop")
     assert code == 1, err
-    assert f"axle {KILLED}: node /axle{KILLED}/controller exited with code -9 (fault policy stop)" in err
+    assert "axle 4: node /axle4/controller exited with code -9 (fault policy stop)" in err
     summary = bag_summary(tmp_path / "run" / "bag")
-    assert summary.info["hhel.outcome"].startswith(f"error: axle {KILLED}: node /axle{KILLED}/controller exited")
-    assert summary.count_differences() == {} and summary.unverified() == [f"/axle{KILLED}/torque_cmd"]
+    assert summary.info["hhel.outcome"].startswith("error: axle 4: node /axle4/controller exited")
+    assert summary.count_differences() == {} and summary.unverified() == ["/axle4/torque_cmd"]
     messages = read_messages(tmp_path / "run" / "bag")
     assert {topic: len(found) for topic, found in messages.items()} == {t: s.count for t, s in summary.topics.items()}
     assert_same_run(tmp_path / "run" / "bag")  # a run cut short
