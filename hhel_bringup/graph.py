@@ -430,7 +430,7 @@ def run_graph(
         environment = isolated_environment(reservation.domain_id, peers=options.peers)
         if options.foxglove is not None:
             bridge = start_bridge(options.foxglove, out_dir / "logs", environment)
-        supervisor = Supervisor(separate, out_dir / "logs", environment, monitor, options.respawn)
+        supervisor = Supervisor(separate, out_dir / "logs", environment, monitor, options.respawn, bag)
         error, exit_code = watch(executor, monitor, scenario, supervisor, interrupt, progress, wall_limit)
         if plant_thread is not None:
             plant_thread.stop()
@@ -486,9 +486,9 @@ class Supervisor:
     if asked."""
 
     def __init__(self, specs: list[Process], log_dir: Path, environment: dict[str, str], monitor: MonitorNode,
-                 respawn: bool) -> None:
+                 respawn: bool, bag: Path | None = None) -> None:
         self.specs, self.log_dir, self.environment = specs, log_dir, environment
-        self.monitor, self.respawn = monitor, respawn
+        self.monitor, self.respawn, self.bag = monitor, respawn, bag
         self.respawns: dict[str, int] = {}
         self.recorder_died = False
         if specs:
@@ -540,6 +540,8 @@ class Supervisor:
                 continue  # most likely the run ended and the monitor has not heard yet
             self.handled.add(child.pid)
             nodes = process_specs(spec)
+            if code == 0 and self.heard_from_bag(nodes):
+                continue
             label = process_label(spec)
             held = f" (holding {', '.join(node.fqn for node in nodes)})" if isinstance(spec, Container) else ""
             died = f"{label}{held} exited with code {code}" + (f" ({signal.Signals(-code).name})" if code < 0 else "")
@@ -560,6 +562,13 @@ class Supervisor:
                 for node in nodes:
                     self.monitor.report_fault(node.fqn, "respawned")
         return None
+
+    def heard_from_bag(self, nodes: tuple[NodeSpec, ...]) -> bool:
+        """A clean exit of a process that held the plant (or the train) and the recorder, which the
+        monitor could not explain: the bag it closed tells the monitor how the run ended. True if so."""
+        names = {node.name for node in nodes}
+        return ("recorder" in names and bool(names & {"plant", "train"}) and self.bag is not None
+                and (self.bag / "metadata.yaml").exists() and self.monitor.hear_from_bag(self.bag))
 
 
 SWITCH_INTERVAL = 1e-4

@@ -8,11 +8,14 @@ message deep, so watching the run costs the plant nothing.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import yaml
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
+from hhel_analysis.bag_reader import read_messages
 from hhel_msgs_py import contract
 from hhel_msgs_py.node import LATCHED_QOS, HhelNode
 
@@ -60,6 +63,19 @@ class MonitorNode(HhelNode):
     def on_clock(self, message: Clock) -> None:
         """Latest step k of the run."""
         self.step = contract.step_of(message, self.rate)
+
+    def hear_from_bag(self, bag: Path) -> bool:
+        """Take the run's last /hhel/status and /hhel/timing from the closed `bag` (the recorder
+        recorded them): for a process that held the plant and the recorder and exited before this
+        monitor heard the run end (a short run can end before it discovered the plant). True if
+        the bag has a status."""
+        messages = read_messages(bag, {contract.STATUS, contract.TIMING})
+        if not messages.get(contract.STATUS):
+            return False
+        self.run_status = yaml.safe_load(messages[contract.STATUS][-1].data)
+        if messages.get(contract.TIMING):
+            self.timing = yaml.safe_load(messages[contract.TIMING][-1].data)
+        return True
 
     def run_timing(self) -> dict:
         """/hhel/timing; a consist's with `plants`: {locomotive: /locoN/hhel/timing}."""

@@ -149,3 +149,32 @@ def test_a_clean_exit_is_reported_only_if_the_run_does_not_end_soon(tmp_path, mo
     time.sleep(1.1)
     supervisor.check()
     assert monitor.reports[1:] == [("/axle1/observer", "exited", 0)]
+
+
+def test_a_clean_exit_of_the_plant_and_recorder_unheard_is_explained_by_their_bag(tmp_path, monkeypatch):
+    """The process of the plant and the recorder exits 0 and the monitor never heard the run end
+    (a short run, over before it discovered the plant): the bag they closed says it finished."""
+    import dataclasses
+
+    from hhel_analysis.reference_bag import run_reference_bag
+    from hhel_bringup import graph
+    from hhel_bringup.monitor import MonitorNode
+
+    class Monitor(FaultLog):
+        hear_from_bag = MonitorNode.hear_from_bag
+
+    bag = tmp_path / "bag"
+    run_reference_bag(dataclasses.replace(load_scenario("paper"), duration=0.01), "smes-ablf", "ntsmo", bag)
+    monkeypatch.setattr(graph.Container, "command", lambda container: [graph.sys.executable, "-c", "pass"])
+    monkeypatch.setattr(graph, "CLEAN_EXIT_GRACE", 0.0)
+    container = graph.Container("container1", (graph.NodeSpec("plant", "/", ()), graph.NodeSpec("recorder", "/", ())))
+    monitor = Monitor()
+    supervisor = graph.Supervisor([container], tmp_path / "logs", dict(os.environ), monitor, respawn=False, bag=bag)
+    supervisor.children[0].wait(30)
+    assert supervisor.check() is None and not hasattr(monitor, "run_status")  # the exit seen: its grace begins
+    assert supervisor.check() is None and monitor.run_status["state"] == "finished" and monitor.reports == []
+    (bag / "metadata.yaml").unlink()  # a bag left unclosed explains nothing
+    supervisor = graph.Supervisor([container], tmp_path / "logs", dict(os.environ), monitor, respawn=False, bag=bag)
+    supervisor.children[0].wait(30)
+    supervisor.check()
+    assert supervisor.check().endswith("exited with code 0: the bag is unfinished")
