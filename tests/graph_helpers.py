@@ -199,33 +199,23 @@ def graph_only(locomotive_count: int = 1) -> set[str]:
     return {contract.PUBLISHED, contract.TIMING} | plants
 
 
-def recorded(bag: Path, topics: set[str] | None = None) -> dict[str, list[tuple[int, bytes]]]:
-    """(log time, CDR payload as recorded) per topic of `bag` (every topic, or those of `topics`)."""
+def recorded(bag: Path, topics: set[str] | None = None, canonical: bool = False) -> dict[str, list[tuple[int, bytes]]]:
+    """(log time, CDR payload) per topic of `bag` (every topic, or those of `topics`): as recorded,
+    or with `canonical` as re-serialized by rosbags (CDR without the sender's padding bytes)."""
     found: dict[str, list] = {}
     with AnyReader([bag], default_typestore=TYPESTORE) as reader:
         connections = [c for c in reader.connections if topics is None or c.topic in topics]
         for connection, timestamp, raw in reader.messages(connections=connections):
+            if canonical:
+                raw = TYPESTORE.serialize_cdr(reader.deserialize(raw, connection.msgtype), connection.msgtype)
             found.setdefault(connection.topic, []).append((timestamp, bytes(raw)))
-    return found
-
-
-def canonical(bag: Path, topics: set[str] | None = None) -> dict[str, list[tuple[int, bytes]]]:
-    """(log time, message re-serialized by rosbags) per topic (every topic, or those of `topics`):
-    CDR without the sender's padding bytes."""
-    found: dict[str, list] = {}
-    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
-        connections = [c for c in reader.connections if topics is None or c.topic in topics]
-        for connection, timestamp, raw in reader.messages(connections=connections):
-            message = reader.deserialize(raw, connection.msgtype)
-            found.setdefault(connection.topic, []).append(
-                (timestamp, bytes(TYPESTORE.serialize_cdr(message, connection.msgtype))))
     return found
 
 
 def assert_same_messages(bag: Path, reference_bag: Path, locomotive_count: int = 1) -> dict[str, int]:
     """`bag` holds the topics of `reference_bag` (and the graph's own, graph_only) with the same
     messages at the same log times: compared as recorded, and a topic whose bytes differ once
-    more as re-serialized by rosbags (canonical: a sender's padding bytes may differ). The
+    more as re-serialized by rosbags (a sender's padding bytes may differ). The
     reference's messages per topic."""
     graph, reference = recorded(bag), recorded(reference_bag)
     assert set(graph) - graph_only(locomotive_count) == set(reference)
@@ -233,7 +223,8 @@ def assert_same_messages(bag: Path, reference_bag: Path, locomotive_count: int =
         assert len(graph[topic]) == len(messages), f"{topic}: {len(graph[topic])} messages, not {len(messages)}"
     differing = {topic for topic, messages in reference.items() if graph[topic] != messages}
     if differing:
-        graph_canonical, reference_canonical = canonical(bag, differing), canonical(reference_bag, differing)
+        graph_canonical, reference_canonical = (recorded(path, differing, canonical=True)
+                                                for path in (bag, reference_bag))
         for topic in sorted(differing):
             assert graph_canonical[topic] == reference_canonical[topic], f"{topic}: a message or its log time differs"
     return {topic: len(messages) for topic, messages in reference.items()}
