@@ -113,11 +113,12 @@ LOG_TAIL = 8
 """Lines of a dead node's log shown when it died before step 0."""
 MAX_RESPAWNS = 3
 """Restarts of one node process at most (a node that keeps dying stays dead)."""
-CLEAN_EXIT_GRACE = 5.0
+CLEAN_EXIT_GRACE = 2 * REPORT_ACK_TIMEOUT
 """[s] A node process that exits with code 0 has seen the run end on /hhel/status; the
 orchestrator's monitor, which nothing waits for, may learn of it later (a short run can end
-before the monitor has even discovered the plant). Only a clean exit the monitor cannot
-explain within this time is reported as a death."""
+before the monitor has even discovered the plant). Clean exits are judged only once none has
+come for this time, twice the longest a process waits for its last messages to be acknowledged
+(the recorder's process ends last and closes the bag, which then explains them)."""
 
 
 @dataclass(frozen=True)
@@ -529,19 +530,21 @@ class Supervisor:
     def check(self, started: bool = True) -> str | None:
         """Handle every node process that died: the error that ends the run (the plant or the
         recorder died, or any node before step 0 unless respawned), or None (axle nodes are
-        reported, and respawned if asked). A clean exit (code 0) counts only once it is
-        CLEAN_EXIT_GRACE old."""
+        reported, and respawned if asked). A clean exit (code 0) counts only once the latest clean
+        exit is CLEAN_EXIT_GRACE old (the processes of a graph end together, the recorder's last),
+        and is no death if the bag, closed, records the run's end."""
         for index, (spec, child) in enumerate(zip(self.specs, self.children)):
             code = child.poll()
             if code is None or child.pid in self.handled:
                 continue
-            if code == 0 and time.monotonic() - self.clean_exits.setdefault(child.pid, time.monotonic()) \
-                    < CLEAN_EXIT_GRACE:
-                continue  # most likely the run ended and the monitor has not heard yet
+            if code == 0:
+                self.clean_exits.setdefault(child.pid, time.monotonic())
+                if time.monotonic() - max(self.clean_exits.values()) < CLEAN_EXIT_GRACE:
+                    continue  # most likely the run ended and the monitor has not heard yet
             self.handled.add(child.pid)
             nodes = process_specs(spec)
-            if code == 0 and self.heard_from_bag(nodes):
-                continue
+            if code == 0 and self.heard_from_bag():
+                return None  # the run's end, known now
             label = process_label(spec)
             held = f" (holding {', '.join(node.fqn for node in nodes)})" if isinstance(spec, Container) else ""
             died = f"{label}{held} exited with code {code}" + (f" ({signal.Signals(-code).name})" if code < 0 else "")
@@ -563,12 +566,11 @@ class Supervisor:
                     self.monitor.report_fault(node.fqn, "respawned")
         return None
 
-    def heard_from_bag(self, nodes: tuple[NodeSpec, ...]) -> bool:
-        """A clean exit of a process that held the plant (or the train) and the recorder, which the
-        monitor could not explain: the bag it closed tells the monitor how the run ended. True if so."""
-        names = {node.name for node in nodes}
-        return ("recorder" in names and bool(names & {"plant", "train"}) and self.bag is not None
-                and (self.bag / "metadata.yaml").exists() and self.monitor.hear_from_bag(self.bag))
+    def heard_from_bag(self) -> bool:
+        """A clean exit the monitor could not explain (a short run can end before the monitor
+        discovered the plant): the bag, if the recorder closed it, tells the monitor how the run
+        ended. True if it records the end."""
+        return self.bag is not None and (self.bag / "metadata.yaml").exists() and self.monitor.hear_from_bag(self.bag)
 
 
 SWITCH_INTERVAL = 1e-4

@@ -66,13 +66,16 @@ class MonitorNode(HhelNode):
 
     def hear_from_bag(self, bag: Path) -> bool:
         """Take the run's last /hhel/status and /hhel/timing from the closed `bag` (the recorder
-        recorded them): for a process that held the plant and the recorder and exited before this
-        monitor heard the run end (a short run can end before it discovered the plant). True if
-        the bag has a status."""
+        recorded them): for node processes that exited before this monitor heard the run end (a
+        short run can end before it discovered the plant). True if the last status is the end
+        (finished or error)."""
         messages = read_messages(bag, {contract.STATUS, contract.TIMING})
         if not messages.get(contract.STATUS):
             return False
-        self.run_status = yaml.safe_load(messages[contract.STATUS][-1].data)
+        status = yaml.safe_load(messages[contract.STATUS][-1].data)
+        if status.get("state") not in ("finished", "error"):
+            return False
+        self.run_status = status
         if messages.get(contract.TIMING):
             self.timing = yaml.safe_load(messages[contract.TIMING][-1].data)
         return True

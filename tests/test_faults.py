@@ -130,30 +130,42 @@ class FaultLog:
 
 def test_a_clean_exit_is_reported_only_if_the_run_does_not_end_soon(tmp_path, monkeypatch):
     """A node that exits 0 has seen the run end: the monitor may hear of it a moment later (the
-    CI race of a 50-step run), so that exit is a death only after CLEAN_EXIT_GRACE; a crash is
-    one at once."""
+    CI race of a 50-step run), so that exit is a death only once no process has exited cleanly for
+    CLEAN_EXIT_GRACE (the graph's processes end together); a crash is one at once."""
     import time
 
     from hhel_bringup import graph
 
+    go = tmp_path / "go"
     monkeypatch.setattr(graph.NodeSpec, "command", lambda spec: [graph.sys.executable, "-c", spec.parameters[0][1]])
     monkeypatch.setattr(graph, "CLEAN_EXIT_GRACE", 1.0)
     specs = [graph.NodeSpec("observer", "/axle1", (("code", "pass"),)),
-             graph.NodeSpec("seeker", "/axle1", (("code", "raise SystemExit(3)"),))]
+             graph.NodeSpec("seeker", "/axle1", (("code", "raise SystemExit(3)"),)),
+             graph.NodeSpec("controller", "/axle1", (("code", "import pathlib, time\n"
+                                                               f"while not pathlib.Path({str(go)!r}).exists():\n"
+                                                               "    time.sleep(0.01)"),))]
     monitor = FaultLog()
     supervisor = graph.Supervisor(specs, tmp_path / "logs", dict(os.environ), monitor, respawn=False)
-    for child in supervisor.children:
+    for child in supervisor.children[:2]:
         child.wait(30)
     assert supervisor.check() is None
-    assert monitor.reports == [("/axle1/seeker", "exited", 3)]
-    time.sleep(1.1)
+    assert monitor.reports == [("/axle1/seeker", "exited", 3)]  # the observer's exit seen: its grace begins
+    time.sleep(0.6)
+    go.touch()
+    supervisor.children[2].wait(30)
+    supervisor.check()  # the controller's exit seen, 0.6 s later
+    time.sleep(0.6)
     supervisor.check()
-    assert monitor.reports[1:] == [("/axle1/observer", "exited", 0)]
+    assert monitor.reports[1:] == []  # the observer's exit is 1.2 s old, but the latest only 0.6 s
+    time.sleep(0.5)
+    supervisor.check()
+    assert monitor.reports[1:] == [("/axle1/observer", "exited", 0), ("/axle1/controller", "exited", 0)]
 
 
-def test_a_clean_exit_of_the_plant_and_recorder_unheard_is_explained_by_their_bag(tmp_path, monkeypatch):
-    """The process of the plant and the recorder exits 0 and the monitor never heard the run end
-    (a short run, over before it discovered the plant): the bag they closed says it finished."""
+def test_a_clean_exit_unheard_is_explained_by_the_closed_bag(tmp_path, monkeypatch):
+    """Node processes exit 0 and the monitor never heard the run end (a short run, over before it
+    discovered the plant): the bag the recorder closed says it finished, whichever process's
+    exit is judged first; a bag left unclosed explains nothing."""
     import dataclasses
 
     from hhel_analysis.reference_bag import run_reference_bag
@@ -167,14 +179,17 @@ def test_a_clean_exit_of_the_plant_and_recorder_unheard_is_explained_by_their_ba
     run_reference_bag(dataclasses.replace(load_scenario("paper"), duration=0.01), "smes-ablf", "ntsmo", bag)
     monkeypatch.setattr(graph.Container, "command", lambda container: [graph.sys.executable, "-c", "pass"])
     monkeypatch.setattr(graph, "CLEAN_EXIT_GRACE", 0.0)
-    container = graph.Container("container1", (graph.NodeSpec("plant", "/", ()), graph.NodeSpec("recorder", "/", ())))
-    monitor = Monitor()
-    supervisor = graph.Supervisor([container], tmp_path / "logs", dict(os.environ), monitor, respawn=False, bag=bag)
-    supervisor.children[0].wait(30)
-    assert supervisor.check() is None and not hasattr(monitor, "run_status")  # the exit seen: its grace begins
-    assert supervisor.check() is None and monitor.run_status["state"] == "finished" and monitor.reports == []
-    (bag / "metadata.yaml").unlink()  # a bag left unclosed explains nothing
-    supervisor = graph.Supervisor([container], tmp_path / "logs", dict(os.environ), monitor, respawn=False, bag=bag)
-    supervisor.children[0].wait(30)
-    supervisor.check()
+    axles = graph.Container("container2", (graph.NodeSpec("observer", "/axle5", ()),))
+    plant = graph.Container("container1", (graph.NodeSpec("plant", "/", ()), graph.NodeSpec("recorder", "/", ())))
+    for containers in ([axles, plant], [plant, axles]):
+        monitor = Monitor()
+        supervisor = graph.Supervisor(containers, tmp_path / "logs", dict(os.environ), monitor, respawn=False, bag=bag)
+        for child in supervisor.children:
+            child.wait(30)
+        assert supervisor.check() is None and monitor.run_status["state"] == "finished" and monitor.reports == []
+    (bag / "metadata.yaml").unlink()
+    supervisor = graph.Supervisor([axles, plant], tmp_path / "logs", dict(os.environ), monitor, respawn=False, bag=bag)
+    for child in supervisor.children:
+        child.wait(30)
     assert supervisor.check().endswith("exited with code 0: the bag is unfinished")
+    assert monitor.reports == [("/axle5/observer", "exited", 0)]
