@@ -39,12 +39,23 @@ class PlainController(Node):
         self.creep_input_gain = self.p["wheel_radius"] / (self.p["motor_inertia"] * self.p["gear_ratio"])
         self.pending = {}
         self.command = self.create_publisher(JointState, "torque_cmd", RELIABLE)
-        for name, kind, topic in (("motor_state", JointState, "motor_state"),
-                                  ("velocity", TwistStamped, "/locomotive/velocity"),
-                                  ("acceleration", AccelStamped, "/locomotive/acceleration"),
-                                  ("mu_hat", Vector3Stamped, "mu_hat"),
-                                  ("creep_ref", Vector3Stamped, "creep_ref")):
+        self.unsubscribed = {"motor_state": ("motor_state", JointState),
+                             "/locomotive/velocity": ("velocity", TwistStamped),
+                             "/locomotive/acceleration": ("acceleration", AccelStamped),
+                             "mu_hat": ("mu_hat", Vector3Stamped), "creep_ref": ("creep_ref", Vector3Stamped)}
+        self.subscribe_timer = self.create_timer(0.05, self.subscribe_when_published)
+
+    def subscribe_when_published(self):
+        """Subscribe to each input once its publisher is in the graph. A subscription made before
+        this node's participant knows the publisher can be matched by the publisher first (DDS
+        matches the two ends one at a time): the plant would count it ready while it still drops
+        the messages, and miss the first step. Made afterwards, it is matched on its own side
+        at once."""
+        for topic in [topic for topic in self.unsubscribed if self.count_publishers(topic) > 0]:
+            name, kind = self.unsubscribed.pop(topic)
             self.create_subscription(kind, topic, lambda message, n=name: self.on_input(n, message), RELIABLE)
+        if not self.unsubscribed:
+            self.subscribe_timer.cancel()
 
     def on_input(self, name, message):
         """Keep one message of each input per stamp; answer once a stamp has all five."""

@@ -46,6 +46,17 @@ BAD_SAND = {100: [0.5], 101: [1.0, 1.0]}
 """Step -> the valves sent (for a locomotive of one bogie) instead of all open."""
 
 
+def subscribe_when_published(node: Node, kind, topic: str, callback) -> None:
+    """Subscribe `node` to `topic` once its publisher is in the graph, as a careful user's node
+    does (docs/writing-a-controller.md): made earlier, the subscription can be matched by the
+    plant's publisher first and miss step 0."""
+    def check() -> None:
+        if node.count_publishers(topic) > 0:
+            node.destroy_timer(timer)
+            node.create_subscription(kind, topic, callback, RELIABLE)
+    timer = node.create_timer(0.05, check)
+
+
 class RogueController(Node):
     """Takes the place of an axle's controller and commands GOOD_TORQUE, with the bad ones mixed in."""
 
@@ -54,7 +65,7 @@ class RogueController(Node):
         self.stop_at = stop_at
         self.silent = False
         self.command = self.create_publisher(JointState, "torque_cmd", RELIABLE)
-        self.create_subscription(JointState, "motor_state", self.on_motor_state, RELIABLE)
+        subscribe_when_published(self, JointState, "motor_state", self.on_motor_state)
 
     def on_motor_state(self, message: JointState) -> None:
         step = round((message.header.stamp.sec + message.header.stamp.nanosec * 1e-9) * RATE)
@@ -91,7 +102,7 @@ class RogueSander(Node):
         super().__init__("sander")
         self.bogies = bogies
         self.command = self.create_publisher(JointState, "sand_cmd", RELIABLE)
-        self.create_subscription(TwistStamped, "velocity", self.on_velocity, RELIABLE)
+        subscribe_when_published(self, TwistStamped, "velocity", self.on_velocity)
 
     def on_velocity(self, message: TwistStamped) -> None:
         step = round((message.header.stamp.sec + message.header.stamp.nanosec * 1e-9) * RATE)
