@@ -8,7 +8,8 @@ Modes:
 - containers: the nodes grouped into a few OS processes, component containers
   (`python -m hhel_bringup.container`), each running its nodes on one executor: by default two,
   the plant, the recorder and the first half of the axles in one, the other half in the other
-  (`containers`: the axles split over N; `container_nodes`: the groups by FQN pattern).
+  (`containers`: the axles split over N; `container_nodes`: the groups by FQN pattern; `alone`:
+  nodes each in a process of its own beside the containers).
 The recorder (hhel_bringup.recorder) is one of the nodes unless recording is turned off; a
 monitor node in this process follows /hhel/status and /clock. Logs of the node processes go
 to out_dir/logs. Every run reserves its own ROS_DOMAIN_ID (hhel_bringup.isolation) with
@@ -136,6 +137,9 @@ class GraphOptions:
     container_nodes: tuple[tuple[str, ...], ...] = ()
     """Containers mode: each container's nodes as FQN patterns (replacing `containers`); every
     node of the graph in exactly one."""
+    alone: tuple[str, ...] = ()
+    """Containers mode: FQN patterns of nodes each run in an OS process of its own, as in processes
+    mode (to debug, profile or kill one node); the others grouped as above."""
     fault_policy: str = "fail-safe"
     """Plant parameter fault_policy: fail-safe or stop."""
     command_timeout: float = 2.0
@@ -458,12 +462,15 @@ def run_graph(
 
 def processes(specs: list[NodeSpec], options: GraphOptions) -> list[Process]:
     """The OS processes of a graph run outside the orchestrator: one per node (processes mode),
-    or the containers (by `container_nodes`, else the default grouping into `containers`)."""
+    or the containers (by `container_nodes`, else the default grouping into `containers`), then
+    a process of its own for each node of `alone`."""
     if options.mode == "processes":
         return list(specs)
-    if options.container_nodes:
-        return list(grouped(specs, options.container_nodes))
-    return list(containers(specs, options.containers))
+    alone = selected(specs, options.alone, "--alone") if options.alone else []
+    rest = [spec for spec in specs if spec not in alone]
+    grouping = (grouped(rest, options.container_nodes) if options.container_nodes
+                else containers(rest, options.containers))
+    return [*grouping, *alone]
 
 
 def unclosed(bag: Path | None) -> bool:

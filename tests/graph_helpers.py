@@ -16,6 +16,7 @@ from rosbags.highlevel import AnyReader
 
 from hhel_analysis.bag import TYPESTORE
 from hhel_analysis.reference_bag import run_reference_bag
+from hhel_bringup.graph import CONTAINER_MODULE
 from hhel_bringup.isolation import isolated_environment
 from hhel_msgs_py import contract
 from hhel_spec.documents import resolve_document, scenario_path
@@ -101,11 +102,14 @@ def processes_of_domain(domain_id: int) -> list[int]:
 
 
 def node_pid(domain_id: int, module: str, namespace: str = "") -> int:
-    """PID of the node process `python -m module` (in `namespace`, if given) of the run on `domain_id`."""
+    """PID of the node process `python -m module` (in `namespace`, if given) of the run on `domain_id`
+    (a container's, if `module` is the containers' module; else never a container holding such a node)."""
     for pid in processes_of_domain(domain_id):
         try:
             argv = (Path("/proc") / str(pid) / "cmdline").read_bytes().split(b"\0")
         except OSError:
+            continue
+        if module != CONTAINER_MODULE and CONTAINER_MODULE.encode() in argv:
             continue
         if module.encode() in argv and (not namespace or f"__ns:={namespace}".encode() in argv):
             return pid
@@ -160,12 +164,17 @@ def communicate_all(runs: list[subprocess.Popen], timeout: float = 600.0) -> lis
 
 
 def run_with_kill(out: Path, scenario: Path, module: str, namespace: str, at: float,
-                  *args: str) -> tuple[int, str, str]:
-    """A processes-mode run of `scenario` into `out` (--expect-faults and `args`) whose node
-    `module` of `namespace` is SIGKILLed at `at` s of sim time, however loaded the machine (the
-    node is held from its start until the probe is up, and at `at` until it is killed): its
-    exit code, stdout, stderr."""
-    run = start_run(out, "--mode", "processes", "--scenario", str(scenario), "--expect-faults", *args)
+                  *args: str, alone: bool = True) -> tuple[int, str, str]:
+    """A run of `scenario` into `out` (--expect-faults and `args`) whose node `module` of
+    `namespace` is SIGKILLed at `at` s of sim time, however loaded the machine (the node is held
+    from its start until the probe is up, and at `at` until it is killed): its exit code, stdout,
+    stderr. The node runs `alone` in its own process as in processes mode, the others in
+    containers (the same supervision of a node process, at about 40 % of processes mode's CPU:
+    measured 12.7 s against 31.4 s for a 3 s run of four axles); else the run is in processes
+    mode, or as `args` choose."""
+    name = module.rpartition(".")[2]
+    processes = ("--mode", "containers", "--alone", f"{namespace}/{name}") if alone else ("--mode", "processes")
+    run = start_run(out, *processes, "--scenario", str(scenario), "--expect-faults", *args)
     try:
         domain_id = read_domain(run)
         target = started_node_pid(domain_id, module, namespace)

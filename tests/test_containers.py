@@ -65,7 +65,7 @@ def test_killed_container_fails_its_axles_safe_then_is_respawned(tmp_path):
     run on meanwhile: on a loaded machine 1.4 s of sim time were once too few)."""
     scenario = shortened_scenario("paper", tmp_path / "three.yaml", 3.0, {"axle_count": AXLES})
     code, out, err = run_with_kill(tmp_path / "run", scenario, "hhel_bringup.container", "/axle3", KILL_AT,
-                                   "--mode", "containers", "--respawn")
+                                   "--mode", "containers", "--respawn", alone=False)
     assert code == 0, err
     run = json.loads((tmp_path / "run" / "run.json").read_text())
     faults = {fault["axle"]: fault for fault in run["faults"]}
@@ -122,6 +122,22 @@ def test_groupings_by_pattern_hold_every_node_once():
         graph.grouped(specs, (("/plant", "/recorder", "/axle*"), ("/axle9/*",)))
 
 
+def test_nodes_alone_run_in_a_process_each_beside_the_containers():
+    specs = specs_of(2)
+    options = graph.GraphOptions(mode="containers", alone=("/axle2/observer", "/recorder"))
+    processes = graph.processes(specs, options)
+    assert [graph.process_label(p) for p in processes] == ["container1", "container2", "/recorder", "/axle2/observer"]
+    observer = next(s for s in specs if s.fqn == "/axle2/observer")
+    assert processes[-1].command() == observer.command()  # as in processes mode
+    held = [s.fqn for p in processes[:2] for s in graph.process_specs(p)]
+    assert sorted(held) == sorted(s.fqn for s in specs if s.fqn not in ("/axle2/observer", "/recorder"))
+    grouped = graph.GraphOptions(mode="containers", container_nodes=(("/plant", "/recorder", "/axle*"),),
+                                 alone=("/axle1/seeker",))
+    assert [graph.process_label(p) for p in graph.processes(specs, grouped)] == ["container1", "/axle1/seeker"]
+    with pytest.raises(ValueError, match="--alone /axle9/seeker: no node of the graph matches"):
+        graph.processes(specs, graph.GraphOptions(mode="containers", alone=("/axle9/seeker",)))
+
+
 def test_a_containers_command_line_gives_each_node_its_own_arguments():
     container = graph.containers(specs_of(1, record=False), 1)[0]
     command = container.command()
@@ -168,6 +184,7 @@ def test_cross_process_hops_follow_the_grouping():
 
 @pytest.mark.parametrize("arguments,message", [
     (["--container", "/plant"], "--container needs --mode containers"),
+    (["--alone", "/plant"], "--alone needs --mode containers"),
     (["--mode", "containers", "--containers", "0"], "--containers must be at least 1, got 0"),
     (["--mode", "composed", "--respawn"], "--respawn needs --mode processes or containers"),
 ])
