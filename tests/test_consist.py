@@ -214,7 +214,7 @@ def test_each_locomotive_on_its_own_host(tmp_path):
 
 
 def test_a_dead_controller_faults_its_own_locomotive_only(tmp_path):
-    """Two 2-axle locomotives, one process per node; /loco2/axle1/controller SIGKILLed at 0.8 s:
+    """Two 2-axle locomotives; /loco2/axle1/controller (alone in its process) SIGKILLed at 0.8 s:
     that axle of locomotive 2 goes to the fail-safe ramp, the train's status names locomotive 2,
     locomotive 1 runs on untouched by any fault, and the run ends normally."""
     scenario = shortened_scenario("consist", tmp_path / "small.yaml", 2.0, {"axle_count": 2})

@@ -1,8 +1,8 @@
 """Faults in the graph, injected for real: a node process SIGKILLed mid-run.
 
-Each of an axle's three nodes (observer, seeker, controller) is killed in its own run: the
-killed axle goes to the fail-safe torque ramp with ERROR on /diagnostics naming its node, the
-other seven run on; --respawn hands the axle back to a new process without a skid (the axle's
+Each of an axle's three nodes (observer, seeker, controller) is killed in its own run, the node
+alone in its process and the others in two containers (run_with_kill): the killed axle goes to
+the fail-safe torque ramp with ERROR on /diagnostics naming its node, the other axles run on; --respawn hands the axle back to a new process without a skid (the axle's
 surviving nodes cold-start too); with --on-fault stop the run ends cleanly; the bag keeps every
 message around the fault.
 """
@@ -26,12 +26,11 @@ from hhel_spec.scenario import load_scenario
 
 KILL_AT = 1.5  # s of sim time
 AXLES = 4
-"""Axles of the runs: one process per node, so each axle costs three interpreters; four are
-enough to show a fault staying on its own axle."""
+"""Axles of the runs: four are enough to show a fault staying on its own axle."""
 
 
 def run_killing(tmp_path, module: str, namespace: str, *args: str):
-    """A 3 s paper run with AXLES axles, one process per node, with node `module` of `namespace`
+    """A 3 s paper run with AXLES axles, node `module` of `namespace` alone in its process and
     SIGKILLed at KILL_AT: exit code, stdout, stderr, the scenario's path."""
     scenario = shortened_scenario("paper", tmp_path / "three.yaml", 3.0, {"axle_count": AXLES})
     return *run_with_kill(tmp_path / "run", scenario, module, namespace, KILL_AT, *args), scenario

@@ -53,16 +53,18 @@ def test_the_plugin_runs_compares_and_equals_the_reference(installed, tmp_path):
     reference = run(installed, "--stack", "smes-pi", "--mode", "reference", "--scenario", str(scenario),
                     "--out", str(tmp_path / "reference"))
     assert reference.returncode == 0, reference.stderr
-    processes = subprocess.Popen([sys.executable, "-m", "hhel_bringup", "--stack", "smes-pi", "--mode", "processes",
-                                  "--scenario", str(scenario), "--out", str(tmp_path / "processes")],
-                                 env=installed, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # the plugin's controller of axle 1 in a process of its own, axle 2's in a container
+    split = subprocess.Popen([sys.executable, "-m", "hhel_bringup", "--stack", "smes-pi", "--mode", "containers",
+                              "--alone", "/axle1/controller", "--scenario", str(scenario),
+                              "--out", str(tmp_path / "split")],
+                             env=installed, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     compared = run(installed, "--scenario", str(scenario), "--stacks", "smes-ablf", "dac", "smes-pi",
                    "--out", str(tmp_path / "compare"), module="hhel_bringup.compare")
-    _, processes_err = processes.communicate(timeout=900)
+    _, split_err = split.communicate(timeout=900)
     assert compared.returncode == 0, compared.stdout + compared.stderr
-    assert processes.returncode == 0, processes_err
+    assert split.returncode == 0, split_err
     expected = RunRecord.read_csv(tmp_path / "reference" / "timeseries.csv")
-    for graph in (tmp_path / "compare" / "smes-pi", tmp_path / "processes"):
+    for graph in (tmp_path / "compare" / "smes-pi", tmp_path / "split"):
         record = RunRecord.read_csv(graph / "timeseries.csv")
         for name, array in expected.numeric_arrays().items():
             np.testing.assert_array_equal(getattr(record, name), array, err_msg=f"{graph.name}: {name}")

@@ -38,9 +38,10 @@ def stop_seeker(domain_id: int, seconds: float | None) -> int:
 
 
 def test_a_stopped_node_delays_the_run_and_a_hung_one_ends_it(tmp_path):
-    scenario = shortened_scenario("paper", tmp_path / "three.yaml", 3.0, {"axle_count": 2})  # 8 processes per run
-    paused = start_run(tmp_path / "paused", "--mode", "processes", "--scenario", str(scenario))
-    hung = start_run(tmp_path / "hung", "--mode", "processes", "--scenario", str(scenario), "--hang-timeout", "3")
+    scenario = shortened_scenario("paper", tmp_path / "three.yaml", 3.0, {"axle_count": 2})
+    seeker_alone = ("--mode", "containers", "--alone", "/axle2/seeker")  # its own process, the rest in containers
+    paused = start_run(tmp_path / "paused", *seeker_alone, "--scenario", str(scenario))
+    hung = start_run(tmp_path / "hung", *seeker_alone, "--scenario", str(scenario), "--hang-timeout", "3")
     pids = []
     try:
         with ThreadPoolExecutor(2) as pool:
