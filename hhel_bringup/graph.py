@@ -323,16 +323,18 @@ def configure(scenario: str, stack: str, observer: str | None = None,
 
 
 def graph_specs(scenario: Scenario, wiring: Wiring, axles: tuple[int, ...], options: GraphOptions,
-                bag: Path | None) -> list[NodeSpec]:
+                bag: Path | None, monitored: bool = False) -> list[NodeSpec]:
     """The plant (a consist's train and plants), every axle's nodes of the stack's `wiring`, the
     sander of each locomotive (with sanders) and (with a `bag` path) the recorder, with their
-    parameters; `axles` are each locomotive's."""
+    parameters; `axles` are each locomotive's; `monitored`: the orchestrator's monitor follows
+    the run (the owner of /hhel/status waits for it before step 0)."""
     kinds = wiring.kinds()
     common = (("scenario", scenario.source), ("stack", wiring.stack), ("kinds", kinds_text(kinds)),
               ("record", bag is not None))
     axle_list = (("axles", tuple(axles)),)
     stepping = axle_list + (("hang_timeout", float(options.hang_timeout)),
                             ("startup_timeout", float(options.startup_timeout)))
+    stepping += (("monitored", True),) if monitored else ()
     numbers = contract.locomotives(scenario.locomotive_count)
 
     def spec(name: str, namespace: str, parameters: tuple[tuple[str, ParameterValue], ...]) -> NodeSpec:
@@ -403,7 +405,7 @@ def run_graph(
     processes | containers, lock-step or real time, all nodes or some); the bag is out_dir/bag, the
     node processes' (containers') logs out_dir/logs."""
     axles = tuple(range(1, scenario.locomotive.axle_count + 1))
-    specs = graph_specs(scenario, wiring, axles, options, out_dir / "bag" if options.record else None)
+    specs = graph_specs(scenario, wiring, axles, options, out_dir / "bag" if options.record else None, monitored=True)
     specs = selected(specs, options.nodes)
     bag = out_dir / "bag" if any(spec.name == "recorder" for spec in specs) else None
     separate = [] if options.mode == "composed" else processes(specs, options)

@@ -179,6 +179,8 @@ TRUTH_FIELDS = ("mu", "creep_speed", "load_torque", "omega_m", "mu_max", "v_opt"
 
 PLANT = "/plant"
 RECORDER = "/recorder"
+MONITOR = "/monitor"
+"""The orchestrator's monitor: it follows /hhel/status (a plant started by it waits for it)."""
 TRAIN = "/train"
 SANDER = "/locomotive/sander"
 

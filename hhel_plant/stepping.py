@@ -24,8 +24,8 @@ from std_msgs.msg import String
 
 from hhel_core.signals import SANDER
 from hhel_msgs_py import contract
-from hhel_msgs_py.graph import Settling, describe, group_names
-from hhel_msgs_py.node import LATCHED_QOS, HhelNode, kinds_text
+from hhel_msgs_py.graph import Settling, describe, fqn, group_names
+from hhel_msgs_py.node import LATCHED_QOS, REPORT_ACK_TIMEOUT, HhelNode, kinds_text
 from hhel_msgs_py.parameters import AXLES, CONTROL_RATE, Entry, Parameter, scenario_value
 from hhel_spec.registry import registry
 from hhel_spec.scenario import Scenario
@@ -33,6 +33,8 @@ from hhel_spec.scenario import Scenario
 EXIT_FAILED = 3
 START_CHECK_PERIOD = 0.05
 """[s] between two looks at the graph before step 0."""
+MONITOR_CHECK_PERIOD = 0.01
+"""[s] between two looks at /hhel/status's subscriptions while the monitor is waited for at the end."""
 HANG_TIMEOUT = 10.0
 """[s of wall-clock time] default limit for a step nobody answers (parameter hang_timeout)."""
 
@@ -60,6 +62,8 @@ class SteppingNode(HhelNode):
                       "wall-clock limit [s] of start-up without progress before step 0 (0: no limit)"),
             Parameter("hang_timeout", HANG_TIMEOUT,
                       "wall-clock limit [s] for a step nobody answers (lock-step; 0: no limit)"),
+            Parameter("monitored", False,
+                      "an orchestrator's /monitor follows the run: it must have /hhel/status before this node exits"),
         ]
 
     def __init__(self, cli_args: list[str] | None = None, context=None) -> None:
@@ -192,6 +196,26 @@ class SteppingNode(HhelNode):
             return " ".join(["python -m hhel_msgs_py.sander --ros-args", *remap, *common])
         kind = self.wiring.kinds()[name]
         return " ".join([f"python -m hhel_msgs_py.algorithm {name} --ros-args", *remap, f"-p kind:={kind}", *common])
+
+    def flush(self, timeout: float = REPORT_ACK_TIMEOUT) -> bool:
+        """HhelNode.flush, after waiting (within the same `timeout` [s]) for the orchestrator's
+        monitor to match /hhel/status if this node owns it and is `monitored`: a run short enough
+        can end before the monitor discovered this node, and without a recorder's bag nothing else
+        tells the orchestrator how it ended. The topic is transient local: once matched, the
+        monitor gets the run's last status. True if all was acknowledged."""
+        deadline = time.monotonic() + timeout
+        status = self.status
+        if self.parameter_values["monitored"] and status.topic_name == contract.STATUS:
+            while not self.monitor_matched(status) and time.monotonic() < deadline:
+                time.sleep(MONITOR_CHECK_PERIOD)
+        return super().flush(max(0.0, deadline - time.monotonic()))
+
+    def monitor_matched(self, status) -> bool:
+        """The graph shows the orchestrator's monitor subscribed to `status` (/hhel/status), and
+        every subscription there that `status` can serve is matched."""
+        subscribers = self.graph.subscribers(contract.STATUS)
+        return (any(fqn(info.node_name, info.node_namespace) == contract.MONITOR for info in subscribers)
+                and not self.graph.unready(status, (contract.MONITOR,), self.graph.nodes(), self.graph.ours())[0])
 
     def check_hang(self, since: float, awaited: list[str]) -> None:
         """Lock-step: end the run if the step waited for since `since` [time.monotonic()] for

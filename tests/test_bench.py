@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-from graph_helpers import shortened_paper
+from graph_helpers import shortened_paper, shortened_scenario
 
 from hhel_analysis.bag_reader import read_messages
 from hhel_msgs_py import contract
@@ -21,8 +21,11 @@ RUN_FIELDS = {"mode", "recorded", "wall_s", "simulated_s", "real_time_factor", "
 
 @pytest.mark.wall_clock
 def test_benchmark_runs_and_writes_every_figure(tmp_path):
+    """On a locomotive of two axles, 50 steps: runs that end soonest after they start (one without
+    a recorder, over before the orchestrator's monitor discovered the plant, once failed so)."""
     out = tmp_path / "bench.json"
-    command = [sys.executable, "-m", "hhel_bringup.bench", "--duration", "0.05", "--json", str(out),
+    scenario = shortened_scenario("paper", tmp_path / "two.yaml", 0.05, {"axle_count": 2})
+    command = [sys.executable, "-m", "hhel_bringup.bench", "--scenario", str(scenario), "--json", str(out),
                "--configurations", "reference", "composed+recorder", "processes", "containers+recorder",
                "--realtime-modes", "composed", "--realtime-rates", "500",
                "--scaling", "--scaling-duration", "0.02", "--scaling-axles", "1", "2", "--scaling-rates", "500",
@@ -46,11 +49,11 @@ def test_benchmark_runs_and_writes_every_figure(tmp_path):
     assert analysis["run"] == "composed+recorder" and analysis["messages"] > 0
     assert {"read", "record", "metrics", "cpu"} <= analysis.keys() and "analysis of the" in result.stdout
     realtime = figures["realtime"]["composed 500 Hz"]
-    assert 0 <= realtime["deadline_miss_rate"] <= 1 and len(realtime["late_commands"]) == 8
+    assert 0 <= realtime["deadline_miss_rate"] <= 1 and len(realtime["late_commands"]) == 2
     assert set(figures["realtime_floor"]) == {"500 Hz without recorder", "500 Hz with recorder"}
     for floor in figures["realtime_floor"].values():
         assert floor["ticks"] == 25 and 0 <= floor["deadline_miss_rate"] <= 1
-        assert floor["late_commands"] + 8 * floor["answered_steps"] <= 8 * floor["ticks"]
+        assert floor["late_commands"] + 2 * floor["answered_steps"] <= 2 * floor["ticks"]
     assert set(figures["scaling"]["axles"]) == {f"{n} axles, {m}" for n in (1, 2) for m in ("composed", "reference")}
     assert set(figures["scaling"]["rate"]) == {"500 Hz, composed", "500 Hz, reference"}
     assert figures["batch"]["dac"]["runs"] == 2 and figures["batch"]["dac"]["real_time_factor"] > 0

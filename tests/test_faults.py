@@ -2,9 +2,10 @@
 
 Each of an axle's three nodes (observer, seeker, controller) is killed in its own run, the node
 alone in its process and the others in two containers (run_with_kill): the killed axle goes to
-the fail-safe torque ramp with ERROR on /diagnostics naming its node, the other axles run on; --respawn hands the axle back to a new process without a skid (the axle's
-surviving nodes cold-start too); with --on-fault stop the run ends cleanly; the bag keeps every
-message around the fault.
+the fail-safe torque ramp with ERROR on /diagnostics naming its node, the other axles run on;
+--respawn hands the axle back to a new process without a skid (the axle's surviving nodes
+cold-start too); with --on-fault stop the run ends cleanly; the bag keeps every message around
+the fault.
 """
 
 from __future__ import annotations

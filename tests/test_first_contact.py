@@ -190,6 +190,53 @@ def test_a_start_up_limit_counts_time_without_progress(tmp_path):
     assert stalled == [0.0, 50.0, 0.0, 50.0, 0.0, 5.0]
 
 
+LATE_MONITOR = """
+import pathlib, sys, time, rclpy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+rclpy.init()
+go = pathlib.Path(sys.argv[1])
+while not go.exists():
+    time.sleep(0.01)
+node = rclpy.create_node('monitor')
+states = []
+node.create_subscription(String, '/hhel/status', lambda message: states.append(message.data),
+                         QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                    durability=DurabilityPolicy.TRANSIENT_LOCAL))
+deadline = time.monotonic() + 60
+while not any('state: finished' in state for state in states) and time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.05)
+print('heard: ' + (states[-1].splitlines()[0] if states else 'nothing'), flush=True)
+"""
+"""A /monitor (as the orchestrator's is named) that subscribes to /hhel/status only once the file
+argv[1] exists, then prints the first line of the last status it heard."""
+
+
+def test_a_monitored_plant_waits_at_its_end_for_a_monitor_that_joins_late(tmp_path):
+    """With monitored:=true, as the orchestrator starts it, the plant does not exit before the
+    orchestrator's /monitor has matched /hhel/status: a monitor that joins only after the run
+    finished (a short run can end before the monitor discovered the plant) hears how it ended."""
+    scenario = shortened_scenario("paper", tmp_path / "one.yaml", 0.05, locomotive={"axle_count": 1})
+    given = ["-p", f"scenario:={scenario}"]
+    go = tmp_path / "go"
+    with reserve_domain_id() as reservation:
+        environment = isolated_environment(reservation.domain_id)
+        terminals = [Terminal(["-c", LATE_MONITOR, str(go)], environment),
+                     Terminal(["-m", "hhel_plant", "--ros-args", "-p", "monitored:=true", *given], environment)]
+        terminals += [Terminal(["-m", "hhel_msgs_py.algorithm", role, "--ros-args", "-r", "__ns:=/axle1",
+                                "-p", f"kind:={kind}", *given], environment)
+                      for role, kind in (("observer", "ntsmo"), ("seeker", "smes"), ("controller", "ablf"))]
+        monitor, plant = terminals[:2]
+        try:
+            plant.wait_for("finished 50 steps")
+            go.touch()
+            assert plant.finish(60) == 0, plant.output
+            assert monitor.finish(90) == 0 and "heard: state: finished" in monitor.output, monitor.output + plant.output
+        finally:
+            for terminal in terminals:
+                terminal.close()
+
+
 def killed_before_step_0(tmp_path: Path, *options: str) -> tuple[Terminal, int, float]:
     """A one-axle run, one process per node, without /axle1/controller (so it cannot start) and
     with `options`; its /axle1/observer SIGKILLed once the plant waits for nothing else: the
