@@ -1,7 +1,7 @@
 """First contact, as a ROS user starts a graph by hand: every node script's --help, without ROS;
 a plant started alone that says what it waits for; a node that dies before step 0 ending the run
-at once (or respawned); the graph typed into separate terminals, in two orders, equal to the
-reference runner bit for bit."""
+at once (or respawned); a monitored plant waiting at its end for a monitor that joins late; the
+graph typed into separate terminals, in two orders, equal to the reference runner bit for bit."""
 
 from __future__ import annotations
 
