@@ -164,17 +164,19 @@ def communicate_all(runs: list[subprocess.Popen], timeout: float = 600.0) -> lis
 
 
 def run_with_kill(out: Path, scenario: Path, module: str, namespace: str, at: float,
-                  *args: str, alone: bool = True) -> tuple[int, str, str]:
+                  *args: str, alone: bool = True, analysed: bool = False) -> tuple[int, str, str]:
     """A run of `scenario` into `out` (--expect-faults and `args`) whose node `module` of
     `namespace` is SIGKILLed at `at` s of sim time, however loaded the machine (the node is held
     from its start until the probe is up, and at `at` until it is killed): its exit code, stdout,
     stderr. The node runs `alone` in its own process as in processes mode, the others in
     containers (the same supervision of a node process, at about 40 % of processes mode's CPU:
     measured 12.7 s against 31.4 s for a 3 s run of four axles); else the run is in processes
-    mode, or as `args` choose."""
+    mode, or as `args` choose. The bag is `analysed` (timeseries.csv, metrics, figures) only if
+    asked: the tests read the bag, run.json and what the orchestrator prints."""
     name = module.rpartition(".")[2]
     processes = ("--mode", "containers", "--alone", f"{namespace}/{name}") if alone else ("--mode", "processes")
-    run = start_run(out, *processes, "--scenario", str(scenario), "--expect-faults", *args)
+    analysis = () if analysed else ("--no-analysis",)
+    run = start_run(out, *processes, "--scenario", str(scenario), "--expect-faults", *analysis, *args)
     try:
         domain_id = read_domain(run)
         target = started_node_pid(domain_id, module, namespace)

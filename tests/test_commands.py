@@ -96,9 +96,9 @@ def test_a_second_publisher_is_detected_and_never_drives_the_axle(tmp_path):
 def test_real_time_axle_without_commands_fails_safe(tmp_path):
     """Real-time mode: the plant does not wait, it holds the last command; an axle that gets none
     for --command-timeout seconds of wall-clock time goes to the fail-safe law."""
-    scenario = shortened_paper(tmp_path / "four.yaml", 4.0)
+    scenario = shortened_paper(tmp_path / "three.yaml", 3.0)
     run = start_run(tmp_path / "run", "--scenario", str(scenario), "--realtime", "--command-timeout", "1.0",
-                    "--nodes", *BUT_AXLE3_CONTROLLER, "--expect-faults")
+                    "--nodes", *BUT_AXLE3_CONTROLLER, "--expect-faults", "--no-analysis")
     domain_id = read_domain(run)
     rogue = subprocess.Popen([sys.executable, ROGUE, "controller", "50", "--ros-args", "-r", "__ns:=/axle3"],
                              env=isolated_environment(domain_id))

@@ -30,11 +30,17 @@ AXLES = 4
 """Axles of the runs: four are enough to show a fault staying on its own axle."""
 
 
-def run_killing(tmp_path, module: str, namespace: str, *args: str):
-    """A 3 s paper run with AXLES axles, node `module` of `namespace` alone in its process and
-    SIGKILLed at KILL_AT: exit code, stdout, stderr, the scenario's path."""
-    scenario = shortened_scenario("paper", tmp_path / "three.yaml", 3.0, {"axle_count": AXLES})
-    return *run_with_kill(tmp_path / "run", scenario, module, namespace, KILL_AT, *args), scenario
+RESPAWNED_DURATION = 4.0
+"""[s] Sim time of a run whose killed node is respawned: it must be back, and its axle handed back,
+before the end. The rest of the graph in containers runs faster than one process per node, and
+the 1.5 s after the kill of a 3 s run were once too few for a new process to start and join."""
+
+
+def run_killing(tmp_path, module: str, namespace: str, *args: str, duration: float = 3.0, analysed: bool = False):
+    """A paper run of `duration` [s] with AXLES axles, node `module` of `namespace` alone in its
+    process and SIGKILLed at KILL_AT: exit code, stdout, stderr, the scenario's path."""
+    scenario = shortened_scenario("paper", tmp_path / "short.yaml", duration, {"axle_count": AXLES})
+    return *run_with_kill(tmp_path / "run", scenario, module, namespace, KILL_AT, *args, analysed=analysed), scenario
 
 
 def steps_of(bag, *topics: str) -> dict[str, list[int]]:
@@ -47,7 +53,7 @@ def steps_of(bag, *topics: str) -> dict[str, list[int]]:
                                                 ("seeker", "seeker", contract.CREEP_REF),
                                                 ("controller", "controller", contract.TORQUE_CMD)])
 def test_killed_node_fail_safe_then_respawned_without_skid(tmp_path, module, node, output):
-    code, out, err, scenario_path = run_killing(tmp_path, module, "/axle3", "--respawn")
+    code, out, err, scenario_path = run_killing(tmp_path, module, "/axle3", "--respawn", duration=RESPAWNED_DURATION)
     assert code == 0, err
     run = json.loads((tmp_path / "run" / "run.json").read_text())
     [fault] = run["faults"]
@@ -61,7 +67,7 @@ def test_killed_node_fail_safe_then_respawned_without_skid(tmp_path, module, nod
     plant_topics = (contract.CLOCK, *(contract.axle_topic(a, contract.MOTOR_STATE) for a in range(1, AXLES + 1)))
     steps = steps_of(bag, contract.axle_topic(3, output), *plant_topics)
     for topic in plant_topics:
-        assert steps[topic] == list(range(3001)), topic
+        assert steps[topic] == list(range(round(RESPAWNED_DURATION * 1000) + 1)), topic
     # the dead node's messages up to its death and the new one's from its start: one gap
     published = steps[contract.axle_topic(3, output)]
     gaps = [(a, b) for a, b in zip(published, published[1:]) if b != a + 1]
@@ -105,7 +111,7 @@ def test_stop_policy_ends_the_run_cleanly(tmp_path):
 
 
 def test_killed_recorder_is_reported_and_its_bag_recovered(tmp_path):
-    code, out, err, _ = run_killing(tmp_path, "hhel_bringup.recorder", "")
+    code, out, err, _ = run_killing(tmp_path, "hhel_bringup.recorder", "", analysed=True)
     assert code == 1, err
     assert "/recorder exited with code -9 (SIGKILL): the bag is unfinished" in err
     assert "the recorder died: " in out and "bag: recovered" in out
