@@ -15,7 +15,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from graph_helpers import node_pid, read_domain, shortened_scenario, start_run, wait_for_sim_time
+from graph_helpers import read_domain, shortened_scenario, start_run, started_node_pid, wait_for_sim_time
 
 from hhel_spec.record import RunRecord
 from hhel_spec.runner import run_reference
@@ -26,11 +26,12 @@ PAUSE = 5.0  # s of wall-clock time
 
 
 def stop_seeker(domain_id: int, seconds: float | None) -> int:
-    """SIGSTOP /axle2/seeker of the run on `domain_id` at STOP_AT of sim time; SIGCONT it `seconds`
-    later (never if None). Its PID."""
-    wait_for_sim_time(domain_id, STOP_AT)
-    pid = node_pid(domain_id, "seeker", "/axle2")
+    """SIGSTOP /axle2/seeker of the run on `domain_id` at STOP_AT of sim time, however fast the run
+    and slow the probe (the seeker is held from its start until the probe is up); SIGCONT it
+    `seconds` later (never if None). Its PID."""
+    pid = started_node_pid(domain_id, "seeker", "/axle2")
     os.kill(pid, signal.SIGSTOP)
+    wait_for_sim_time(domain_id, STOP_AT, hold=pid)
     if seconds is not None:
         time.sleep(seconds)
         os.kill(pid, signal.SIGCONT)
