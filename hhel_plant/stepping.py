@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import time
 
+from rclpy.duration import Duration
 from std_msgs.msg import String
 
 from hhel_core.signals import SANDER
@@ -198,24 +199,26 @@ class SteppingNode(HhelNode):
         return " ".join([f"python -m hhel_msgs_py.algorithm {name} --ros-args", *remap, f"-p kind:={kind}", *common])
 
     def flush(self, timeout: float = REPORT_ACK_TIMEOUT) -> bool:
-        """HhelNode.flush, after waiting (within the same `timeout` [s]) for the orchestrator's
-        monitor to match /hhel/status if this node owns it and is `monitored`: a run short enough
-        can end before the monitor discovered this node, and without a recorder's bag nothing else
-        tells the orchestrator how it ended. The topic is transient local: once matched, the
-        monitor gets the run's last status. True if all was acknowledged."""
-        deadline = time.monotonic() + timeout
+        """HhelNode.flush (every matched reader, the recorder among them, acknowledges all this
+        node published, `timeout` [s] at most); then, if this node owns /hhel/status and is
+        `monitored`, and the graph has not shown the orchestrator's monitor on it, wait for the
+        monitor to come and be matched (`timeout` at most again): a run short enough can end
+        before the monitor discovered this node, and without a recorder's bag nothing else tells
+        the orchestrator how it ended. The topic is transient local: once matched, the monitor
+        gets the run's last status. True if all was acknowledged."""
+        flushed = super().flush(timeout)
         status = self.status
-        if self.parameter_values["monitored"] and status.topic_name == contract.STATUS:
-            while not self.monitor_matched(status) and time.monotonic() < deadline:
-                time.sleep(MONITOR_CHECK_PERIOD)
-        return super().flush(max(0.0, deadline - time.monotonic()))
+        if not self.parameter_values["monitored"] or status.topic_name != contract.STATUS or self.monitor_shown():
+            return flushed
+        deadline, before = time.monotonic() + timeout, status.get_subscription_count()
+        while not (self.monitor_shown() and status.get_subscription_count() > before) and time.monotonic() < deadline:
+            time.sleep(MONITOR_CHECK_PERIOD)
+        return status.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic()))) and flushed
 
-    def monitor_matched(self, status) -> bool:
-        """The graph shows the orchestrator's monitor subscribed to `status` (/hhel/status), and
-        every subscription there that `status` can serve is matched."""
-        subscribers = self.graph.subscribers(contract.STATUS)
-        return (any(fqn(info.node_name, info.node_namespace) == contract.MONITOR for info in subscribers)
-                and not self.graph.unready(status, (contract.MONITOR,), self.graph.nodes(), self.graph.ours())[0])
+    def monitor_shown(self) -> bool:
+        """The graph shows the orchestrator's monitor subscribed to /hhel/status."""
+        return any(fqn(info.node_name, info.node_namespace) == contract.MONITOR
+                   for info in self.graph.subscribers(contract.STATUS))
 
     def check_hang(self, since: float, awaited: list[str]) -> None:
         """Lock-step: end the run if the step waited for since `since` [time.monotonic()] for
