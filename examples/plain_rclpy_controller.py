@@ -39,6 +39,8 @@ class PlainController(Node):
         self.creep_input_gain = self.p["wheel_radius"] / (self.p["motor_inertia"] * self.p["gear_ratio"])
         self.pending = {}
         self.command = self.create_publisher(JointState, "torque_cmd", RELIABLE)
+        self.held = None
+        self.create_timer(0.01, self.publish_held)
         self.unsubscribed = {"motor_state": ("motor_state", JointState),
                              "/locomotive/velocity": ("velocity", TwistStamped),
                              "/locomotive/acceleration": ("acceleration", AccelStamped),
@@ -68,7 +70,9 @@ class PlainController(Node):
             self.answer(inputs)
 
     def answer(self, inputs):
-        """The torque command of one step, stamped with the step's motor state."""
+        """The torque command of one step, stamped with the step's motor state. It is published
+        once the publisher is matched: the plant's subscription can see this publisher before
+        this publisher has matched it, and a command published before never reaches the plant."""
         motor, p = inputs["motor_state"], self.p
         creep_speed = motor.velocity[0] * self.speed_per_motor_speed - inputs["velocity"].twist.linear.x
         creep_ref, creep_ref_rate = inputs["creep_ref"].vector.x, inputs["creep_ref"].vector.y
@@ -84,7 +88,16 @@ class PlainController(Node):
         drift = -self.creep_input_gain * load_torque_hat - inputs["acceleration"].accel.linear.x
         command = JointState(header=motor.header, name=list(motor.name))
         command.effort = [(demand - drift) / self.creep_input_gain]
+        if self.command.get_subscription_count() == 0:  # not matched yet: publish_held sends it
+            self.held = command
+            return
         self.command.publish(command)
+
+    def publish_held(self):
+        """Timer: the command held back until the publisher matched, then published."""
+        if self.held is not None and self.command.get_subscription_count() > 0:
+            self.command.publish(self.held)
+            self.held = None
 
 
 def main():

@@ -57,6 +57,16 @@ def subscribe_when_published(node: Node, kind, topic: str, callback) -> None:
     timer = node.create_timer(0.05, check)
 
 
+def publish_matched(publisher, message, timeout: float = 60.0) -> None:
+    """Publish `message` once `publisher` is matched by a subscription, as a careful user's node
+    does (docs/writing-a-controller.md): the plant's subscription can see this publisher before
+    this publisher has matched it, and a message published before is never delivered to it."""
+    deadline = time.monotonic() + timeout
+    while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    publisher.publish(message)
+
+
 class RogueController(Node):
     """Takes the place of an axle's controller and commands GOOD_TORQUE, with the bad ones mixed in."""
 
@@ -81,10 +91,10 @@ class RogueController(Node):
             self.send(message, step, GOOD_TORQUE)
 
     def send(self, motor_state: JointState, step: int, torque: float) -> None:
-        """One torque_cmd stamped with `step`."""
+        """One torque_cmd stamped with `step` (once the publisher is matched: publish_matched)."""
         command = JointState(name=list(motor_state.name), effort=[torque])
         command.header.stamp.sec, command.header.stamp.nanosec = divmod(round(step * 1e9 / RATE), 1_000_000_000)
-        self.command.publish(command)
+        publish_matched(self.command, command)
 
 
 def control(arguments: list[str]) -> None:
@@ -114,10 +124,10 @@ class RogueSander(Node):
             self.send(step, [1.0] * self.bogies)
 
     def send(self, step: int, valves: list[float]) -> None:
-        """One sand_cmd stamped with `step`."""
+        """One sand_cmd stamped with `step` (once the publisher is matched: publish_matched)."""
         command = JointState(name=[f"bogie{b}_sander" for b in range(1, len(valves) + 1)], position=valves)
         command.header.stamp.sec, command.header.stamp.nanosec = divmod(round(step * 1e9 / RATE), 1_000_000_000)
-        self.command.publish(command)
+        publish_matched(self.command, command)
 
 
 def sand(arguments: list[str]) -> None:

@@ -10,6 +10,7 @@
   <exec_depend>hhel_core</exec_depend>
   <exec_depend>hhel_spec</exec_depend>
   <exec_depend>hhel_msgs_py</exec_depend>
+  <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
