@@ -327,7 +327,7 @@ def graph_specs(scenario: Scenario, wiring: Wiring, axles: tuple[int, ...], opti
     """The plant (a consist's train and plants), every axle's nodes of the stack's `wiring`, the
     sander of each locomotive (with sanders) and (with a `bag` path) the recorder, with their
     parameters; `axles` are each locomotive's; `monitored`: the orchestrator's monitor follows
-    the run (the owner of /hhel/status waits for it before step 0)."""
+    the run (the owner of /hhel/status does not exit before the monitor has matched it)."""
     kinds = wiring.kinds()
     common = (("scenario", scenario.source), ("stack", wiring.stack), ("kinds", kinds_text(kinds)),
               ("record", bag is not None))
