@@ -10,4 +10,19 @@
       <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
     </times>
   </data_writer>
+  <participant profile_name="hhel_participant" is_default_profile="true">
+    <!-- A 5 s lease (announced every 1 s) instead of Fast DDS's 20 s (every 3 s): a dead
+         process's endpoints leave the graph within 5 s. Until then every writer still sends to
+         its readers and waits for their acknowledgements at shutdown, and the plant cannot
+         tell an unsupervised dead node from a slow one; with 20 s the run ended as hung
+         (hang_timeout 10 s) before the dead node's axle could fail safe. -->
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseDuration><sec>5</sec><nanosec>0</nanosec></leaseDuration>
+          <leaseAnnouncement><sec>1</sec><nanosec>0</nanosec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
 </profiles>

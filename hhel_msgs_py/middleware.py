@@ -6,6 +6,16 @@ queue overflows) then misses a sample for up to 3 s, and a node that publishes i
 exits within that time takes the sample with it: the bag is one message short. With the profile
 (fastdds_profile.xml) writers send a heartbeat every 50 ms, so the repair comes well within
 the wait of a node's flush at shutdown (HhelNode.flush).
+
+The participant's lease is 5 s (announced every second) instead of 20 s: a process that died
+without leaving the graph (SIGKILL, a lost host) keeps its endpoints matched until its lease
+runs out. Meanwhile the writers keep sending to its readers, which slows the rest of the graph
+(measured: a four-axle run in containers stepped at 3.8 ms instead of 2.1 ms after a node was
+killed), and each node's flush at shutdown waits for acknowledgements that never come. A lease
+shorter than the plant's default hang_timeout (10 s) also lets the plant see an unsupervised
+dead node leave the graph, and fail its axle safe, before it would end the run as hung. A node
+stopped (SIGSTOP, a debugger) for longer than the lease leaves the graph too, and its axle fails
+safe until it is back.
 """
 
 from __future__ import annotations

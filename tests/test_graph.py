@@ -186,10 +186,9 @@ def test_without_the_recorder_nothing_waits_for_it(tmp_path):
 
 
 
-def test_a_step_nobody_answers_ends_the_run_naming_the_node(tmp_path):
-    """The graph never hangs: nodes started by hand, no supervisor; the controller is killed. The
-    lock-step waits for its command (lateness is no fault) until hang_timeout, then ends the run
-    naming it (tests/test_faults.py: a supervised node's death, the fail-safe)."""
+def run_killing_a_hand_started_controller(*plant_parameters: str) -> tuple[int, str]:
+    """Nodes started by hand (no supervisor) for axle 3 of the paper's scenario; the controller
+    SIGKILLed once it has commanded a step: the plant's exit code and output."""
     reservation = reserve_domain_id()
     environment = isolated_environment(reservation.domain_id)
     params = ("--params-file", str(CONFIG / "paper.params.yaml"))
@@ -198,23 +197,42 @@ def test_a_step_nobody_answers_ends_the_run_naming_the_node(tmp_path):
         return subprocess.Popen([sys.executable, "-m", package, "--ros-args", *params, *args], env=environment,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
-    plant = node("hhel_plant", "-p", "axles:=[3]", "-p", "hang_timeout:=2.0")
+    plant = node("hhel_plant", "-p", "axles:=[3]", *plant_parameters)
     axle = {name: node(f"hhel_{name}", "-r", "__ns:=/axle3") for name in ("observer", "smes", "ablf")}
     try:
         echo = subprocess.run([sys.executable, "-m", "hhel_msgs_py", "echo", "/axle3/torque_cmd", "--once",
                                "--timeout", "60"], env=environment, capture_output=True, text=True, timeout=120)
         assert echo.returncode == 0, echo.stderr
         axle["ablf"].kill()
-        output, _ = plant.communicate(timeout=60)
+        output, _ = plant.communicate(timeout=120)
     finally:
         for process in [plant, *axle.values()]:
             if process.poll() is None:
                 process.kill()
             process.wait()
         reservation.release()
-    assert plant.returncode == 3
+    return plant.returncode, output
+
+
+def test_a_step_nobody_answers_ends_the_run_naming_the_node():
+    """The graph never hangs: the lock-step waits for the dead controller's command (lateness is
+    no fault) until hang_timeout, shorter here than the node's lease, then ends the run naming
+    it (tests/test_faults.py: a supervised node's death, the fail-safe)."""
+    code, output = run_killing_a_hand_started_controller("-p", "hang_timeout:=2.0")
+    assert code == 3
     assert "no answer from /axle3/controller for step" in output
     assert "within 2.0 s of wall-clock time, still in the ROS graph: hung" in output
+
+
+def test_an_unsupervised_dead_node_leaves_the_graph_within_its_lease_and_its_axle_fails_safe():
+    """With the default hang_timeout (10 s), the dead controller's lease (5 s, hhel's Fast DDS
+    profile) runs out first: the plant sees it leave the graph, puts axle 3 on the fail-safe
+    torque and runs the scenario to its end."""
+    code, output = run_killing_a_hand_started_controller()
+    assert "axle 3: fail-safe torque from step" in output, output
+    assert "node /axle3/controller left the ROS graph (nothing publishes /axle3/torque_cmd any more)" in output
+    assert "hung" not in output and "finished 15000 steps" in output
+    assert code == 0, output
 
 
 def test_the_recorder_records_a_topic_it_discovers(tmp_path):

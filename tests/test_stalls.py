@@ -1,9 +1,10 @@
 """A node that stops answering, for real (SIGSTOP): in lock-step, lateness is no fault.
 
-Stopped for 5 s and continued, the node only makes the run take longer: it equals the reference
-bit for bit and exits clean. Stopped for good, the run ends as hung after --hang-timeout, naming
-the node it waits for and the stopped process, exit code 5. (A SIGKILLed node fails safe:
-tests/test_faults.py.) Both runs go at once, each in its own domain.
+Stopped for 3 s (less than its 5 s DDS lease) and continued, the node only makes the run take
+longer: it equals the reference bit for bit and exits clean. Stopped for good, the run ends as
+hung after --hang-timeout, naming the node it waits for and the stopped process, exit code 5.
+(A SIGKILLed node fails safe: tests/test_faults.py.) Both runs go at once, each in its own
+domain.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from hhel_spec.runner import run_reference
 from hhel_spec.scenario import load_scenario
 
 STOP_AT = 1.5  # s of sim time
-PAUSE = 5.0  # s of wall-clock time
+PAUSE = 3.0  # s of wall-clock time, less than the node's lease (hhel_msgs_py/middleware.py)
 
 
 def stop_seeker(domain_id: int, seconds: float | None) -> int:
