@@ -236,9 +236,11 @@ def test_an_unsupervised_dead_node_leaves_the_graph_within_its_lease_and_its_axl
 
 
 def test_the_recorder_records_a_topic_it_discovers(tmp_path):
-    """Any topic that appears in the run's domain is recorded, with its publisher's durability."""
-    scenario = shortened_paper(tmp_path / "five.yaml", 5.0)
-    run = start_run(tmp_path / "run", "--scenario", str(scenario))
+    """Any topic that appears in the run's domain is recorded, with its publisher's durability.
+    (Two axles for 8 s of sim time: several seconds of wall time for the publisher to start and
+    be discovered.)"""
+    scenario = shortened_scenario("paper", tmp_path / "eight.yaml", 8.0, {"axle_count": 2})
+    run = start_run(tmp_path / "run", "--scenario", str(scenario), "--no-analysis")
     foreign = None
     try:
         domain_id = read_domain(run)

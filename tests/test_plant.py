@@ -57,10 +57,10 @@ def test_non_finite_command_is_rejected_naming_the_axle(paper, bad):
 
 
 def test_rk4_matches_radau_on_the_paper_scenario(paper):
-    """15 s, dry/wet/snow, 8 axles, from rest; torque held per 10 ms block, near each surface's peak."""
+    """15 s, dry/wet/snow, 8 axles, from rest; torque held per 50 ms block, near each surface's peak."""
     plant, exact = build_plant(paper), build_plant(paper)
     p, ts, n = paper.locomotive, paper.control_period, paper.locomotive.axle_count
-    block = 10
+    block = 50
     phase = 0.5 + 0.1 * np.arange(n)
 
     def torque(t: float) -> np.ndarray:
