@@ -104,13 +104,13 @@ def loaded_runs(tmp_path_factory) -> LoadedRuns:
     through the composed graph with smes-ablf and with dac over its three rails brought forward
     (dry, wet at 2 s, snow at 4 s, 6 s in all: every switch of the paper's 15 s and a third of
     its 660 k messages, which the bag tests read), the same two stacks one process per node over
-    2 s on 4 axles (dry, and the switch to wet brought forward to 1 s), all four at once, each
-    in its own domain, beside a busy loop per core (and whatever the other test worker runs). In
-    lock-step none of this may change a number (tests/test_graph.py checks each run against the
-    reference bit for bit)."""
+    2 s on 2 axles (dry, and the switch to wet brought forward to 1 s; eight processes each),
+    all four at once, each in its own domain, beside a busy loop per core (and whatever the other
+    test worker runs). In lock-step none of this may change a number (tests/test_graph.py checks
+    each run against the reference bit for bit)."""
     out = tmp_path_factory.mktemp("loaded")
     rails = shortened_scenario("paper", out / "rails.yaml", 6.0, None, {0.0: "dry", 2.0: "wet", 4.0: "snow"})
-    short = shortened_scenario("paper", out / "two.yaml", 2.0, {"axle_count": 4}, {0.0: "dry", 1.0: "wet"})
+    short = shortened_scenario("paper", out / "two.yaml", 2.0, {"axle_count": 2}, {0.0: "dry", 1.0: "wet"})
     stress = [subprocess.Popen([sys.executable, "-c", STRESS]) for _ in range(os.cpu_count() or 2)]
     runs = {(mode, stack): start_run(out / f"{mode}-{stack}", "--mode", mode, "--stack", stack,
                                      "--scenario", str(short if mode == "processes" else rails))

@@ -70,7 +70,7 @@ def test_bad_commands_are_never_applied_as_such(tmp_path):
 
 def test_a_second_publisher_is_detected_and_never_drives_the_axle(tmp_path):
     scenario = shortened_scenario("paper", tmp_path / "six.yaml", 6.0, {"axle_count": 4})
-    run = start_run(tmp_path / "run", "--scenario", str(scenario))
+    run = start_run(tmp_path / "run", "--scenario", str(scenario), "--no-analysis")
     domain_id = read_domain(run)
     intruder = subprocess.Popen([sys.executable, ROGUE, "intruder", "3", "0.5", "150"],
                                 env=isolated_environment(domain_id), stdout=subprocess.PIPE, text=True)

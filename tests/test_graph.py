@@ -71,7 +71,7 @@ def test_composed_graph_equals_the_reference(loaded_runs, composed_runs, stack):
 @pytest.mark.parametrize("stack", ["smes-ablf", "dac"])
 def test_process_graphs_on_a_loaded_machine_equal_the_reference(loaded_runs, stack):
     """smes-ablf and dac, one process per node, over the paper's dry rail and a switch to wet
-    brought forward to 1 s of a 2 s run on 4 axles, while the composed graphs and a busy loop per core
+    brought forward to 1 s of a 2 s run on 2 axles, while the composed graphs and a busy loop per core
     load the machine (conftest.loaded_runs): lateness changes nothing in lock-step."""
     code, out, err = loaded_runs.results[("processes", stack)]
     assert code == 0, err
