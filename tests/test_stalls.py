@@ -43,7 +43,7 @@ def test_a_stopped_node_delays_the_run_and_a_hung_one_ends_it(tmp_path):
     scenario = shortened_scenario("paper", tmp_path / "three.yaml", 3.0, {"axle_count": 2})
     seeker_alone = ("--mode", "containers", "--alone", "/axle2/seeker")  # its own process, the rest in containers
     paused = start_run(tmp_path / "paused", *seeker_alone, "--scenario", str(scenario))
-    hung = start_run(tmp_path / "hung", *seeker_alone, "--scenario", str(scenario), "--hang-timeout", "3")
+    hung = start_run(tmp_path / "hung", *seeker_alone, "--scenario", str(scenario), "--hang-timeout", "2")  # under the lease
     pids = []
     try:
         with ThreadPoolExecutor(2) as pool:
@@ -70,6 +70,6 @@ def test_a_stopped_node_delays_the_run_and_a_hung_one_ends_it(tmp_path):
         np.testing.assert_array_equal(getattr(graph, name), array, err_msg=name)
 
     assert hung.returncode == 5, hung_err
-    assert "no answer from /axle2/controller for step" in hung_err and "within 3.0 s" in hung_err
+    assert "no answer from /axle2/controller for step" in hung_err and "within 2.0 s" in hung_err
     assert "stopped process: /axle2/seeker" in hung_err
     assert json.loads((tmp_path / "hung" / "run.json").read_text())["error"].startswith("no answer from")
