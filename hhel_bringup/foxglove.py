@@ -7,6 +7,15 @@
 - Every topic of the graph (looked for every DISCOVERY_PERIOD; hidden topics, /rosout and
   /parameter_events left out) is a channel with encoding `cdr` and a `ros2msg` schema: the text
   the bag's schema has (rosbags' Jazzy definitions), so the app decodes what it decodes in a bag.
+- The server listens only once the graph's topics are channels: from the first /clock on (the
+  plant takes step 0 once the graph is complete and settled) and once this node's own view of
+  the topics has not changed for SETTLE_TIME (discovery brings a process's endpoints one by one).
+  foxglove-sdk (0.30.3) sends a connected client a new channel's advertisement before it
+  registers the channel for that client: a client that subscribes the moment the advertisement
+  arrives can have the subscription refused ("Unknown channel ID") and get nothing on that
+  topic. The channels that exist when a client connects are registered before its first message
+  is read. A topic that only appears later (a node started by hand mid-run) is still advertised
+  live, as the SDK does.
 - A topic is subscribed (raw: the CDR is forwarded as it came off the wire) only while a client
   is subscribed to its channel, and /clock while any is: with no client the bridge costs the
   graph nothing but discovery. Per-step topics best effort, volatile (a slow client never holds
@@ -30,7 +39,8 @@ import threading
 
 import foxglove
 import rclpy
-from foxglove.websocket import Capability, ChannelView, Client
+from foxglove.websocket import Capability, ChannelView, Client, WebSocketServer
+from rclpy.clock import Clock, ClockType
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -40,6 +50,7 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from hhel_analysis.bag import TYPESTORE
 from hhel_msgs_py import contract
 from hhel_msgs_py.echo import message_class
+from hhel_msgs_py.graph import Settling
 from hhel_msgs_py.middleware import use_profile
 
 DEFAULT_PORT = 8765
@@ -72,13 +83,17 @@ def schema(type_name: str) -> foxglove.Schema:
 
 
 class FoxgloveBridge(Node):
-    """Serves the graph of this node's domain on ws://host:port (port 0: any free port, see `port`)."""
+    """Serves the graph of this node's domain on ws://host:port (port 0: any free port, see `port`)
+    once it is under way and its topics are channels (see the module's docstring)."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT, context=None) -> None:
         super().__init__("foxglove_bridge", context=context, start_parameter_services=False)
+        self.host, self.requested_port = host, port
         self.sdk = foxglove.Context()
-        self.server = foxglove.start_server(name="hhel", host=host, port=port, capabilities=[Capability.Time],
-                                            server_listener=self, context=self.sdk)
+        self.server: WebSocketServer | None = None
+        """The WebSocket server, once the graph is under way and its topics are channels (`serve`)."""
+        self.failure: str | None = None
+        """Why the server could not start (the port taken meanwhile, the host unknown)."""
         self.channels: dict[str, foxglove.Channel] = {}
         self.types: dict[str, str] = {}
         self.subscriptions_by_topic: dict[str, object] = {}
@@ -86,13 +101,40 @@ class FoxgloveBridge(Node):
         """Topic -> the clients subscribed to its channel (the server's thread writes it)."""
         self.lock = threading.Lock()
         self.latest_clock = 0
+        self.under_way = False
+        """A /clock has come: the graph is complete (the plant took step 0)."""
+        self.first_clock = self.create_subscription(message_class(contract.message_type(contract.CLOCK)),
+                                                    contract.CLOCK, self.on_first_clock, LIVE_QOS, raw=True)
+        """Until one comes (best effort: the run never waits for it)."""
+        self.settling = Settling(Clock(clock_type=ClockType.STEADY_TIME))
         self.timer = self.create_timer(DISCOVERY_PERIOD, self.update)
         self.update()
 
     @property
-    def port(self) -> int:
-        """The port the server listens on."""
-        return self.server.port
+    def port(self) -> int | None:
+        """The port the server listens on (None before it does)."""
+        return None if self.server is None else self.server.port
+
+    def on_first_clock(self, _data: bytes) -> None:
+        """The lock-step is under way: serve once this node's view of the topics has settled."""
+        if self.first_clock is None:  # a message already queued when the subscription went
+            return
+        self.destroy_subscription(self.first_clock)
+        self.first_clock = None
+        self.under_way = True
+        self.update()
+
+    def serve(self) -> None:
+        """Listen (the graph's topics are channels now)."""
+        try:
+            self.server = foxglove.start_server(name="hhel", host=self.host, port=self.requested_port,
+                                                capabilities=[Capability.Time], server_listener=self,
+                                                context=self.sdk)
+        except RuntimeError as error:
+            self.failure = f"cannot serve on {self.host}:{self.requested_port}: {error}"
+            return
+        print(f"foxglove: ws://{self.host}:{self.port} (ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')})",
+              flush=True)
 
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         """A client subscribed to a channel (server thread): subscribe its topic at the next update."""
@@ -105,13 +147,18 @@ class FoxgloveBridge(Node):
             self.wanted.get(channel.topic, set()).discard(client.id)
 
     def update(self) -> None:
-        """Advertise new topics; subscribe to the topics clients want (and /clock), drop the others."""
-        for topic, types in self.get_topic_names_and_types():
+        """Advertise new topics (listen once they have settled, under way); subscribe to the topics
+        clients want (and /clock), drop the others."""
+        names_and_types = self.get_topic_names_and_types()
+        for topic, types in names_and_types:
             if topic not in self.channels and topic not in EXCLUDED and not topic_or_service_is_hidden(topic) \
                     and types[0] in TYPESTORE.types:
                 self.types[topic] = types[0]
                 self.channels[topic] = foxglove.Channel(topic, schema=schema(types[0]), message_encoding="cdr",
                                                         context=self.sdk)
+        settled = self.settling.settled(tuple(sorted(topic for topic, _ in names_and_types)))
+        if self.server is None and self.under_way and settled:
+            self.serve()
         with self.lock:
             wanted = {topic for topic, clients in self.wanted.items() if clients and topic in self.types}
         if wanted and contract.CLOCK in self.types:
@@ -136,7 +183,8 @@ class FoxgloveBridge(Node):
 
     def stop(self) -> None:
         """Stop the server (clients are disconnected) and leave the graph."""
-        self.server.stop()
+        if self.server is not None:
+            self.server.stop()
         self.destroy_node()
 
 
@@ -156,25 +204,28 @@ def main(argv: list[str] | None = None) -> int:
     """Serve until SIGINT / SIGTERM; returns the exit code."""
     args = parse_arguments(argv)
     os.nice(NICENESS)
+    if port_in_use(args.host, args.port):  # told now, not at the first /clock
+        print(f"foxglove: cannot serve on {args.host}:{args.port}: in use, or not an address of this machine",
+              file=sys.stderr)
+        return 2
     use_profile()
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     try:
-        try:
-            bridge = FoxgloveBridge(args.host, args.port)
-        except RuntimeError as error:  # the port is taken, the host unknown
-            print(f"foxglove: cannot serve on {args.host}:{args.port}: {error}", file=sys.stderr)
-            return 2
-        print(f"foxglove: ws://{args.host}:{bridge.port} (ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')})",
-              flush=True)
+        bridge = FoxgloveBridge(args.host, args.port)
+        print(f"foxglove: ws://{args.host}:{args.port} once the graph is under way "
+              f"(ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')})", flush=True)
         executor = EventsExecutor()
         executor.add_node(bridge)
         try:
-            while rclpy.ok():
+            while rclpy.ok() and bridge.failure is None:
                 executor.spin_once(timeout_sec=0.5)
         except KeyboardInterrupt:
             pass
         finally:
             bridge.stop()
+        if bridge.failure is not None:
+            print(f"foxglove: {bridge.failure}", file=sys.stderr)
+            return 2
     finally:
         rclpy.try_shutdown()
     return 0

@@ -3,7 +3,8 @@ written from the protocol's specification, not with the SDK), and the bridge's c
 with it.
 
 The server sends `serverInfo` and `advertise` (JSON text frames: each channel's id, topic,
-encoding, schemaName, schema, schemaEncoding); the client answers `subscribe` with its own
+encoding, schemaName, schema, schemaEncoding) and `status` (level, message: a refused
+subscription is an error status); the client answers `subscribe` with its own
 subscription ids; then each message comes as a binary frame: opcode 1, subscription id
 (uint32), log time (uint64, ns), payload (here the CDR bytes); opcode 2 is the server's time
 (uint64, ns).
@@ -29,6 +30,8 @@ SUBPROTOCOL = "foxglove.sdk.v1"
 """What foxglove-sdk 0.30 serves (the protocol once named foxglove.websocket.v1, the same frames)."""
 MESSAGE_DATA, TIME = 1, 2
 """Binary opcodes from the server."""
+STATUS_ERROR = 2
+"""Level of an error in a `status` message (0 info, 1 warning)."""
 
 
 def free_port() -> int:
@@ -57,6 +60,8 @@ class FoxgloveClient:
         """Topic -> its advertised channel."""
         self.topics_by_subscription: dict[int, str] = {}
         self.server_time = 0
+        self.errors: list[str] = []
+        """The server's error statuses, as they came (a refused subscription: "Unknown channel ID: 41")."""
 
     def subscribe(self, topics: list[str], timeout: float = 30.0) -> None:
         """Subscribe to each topic's channel once it is advertised (TimeoutError after `timeout` [s])."""
@@ -79,6 +84,8 @@ class FoxgloveClient:
             operation = json.loads(frame)
             if operation["op"] == "advertise":
                 self.channels.update({channel["topic"]: channel for channel in operation["channels"]})
+            elif operation["op"] == "status" and operation["level"] == STATUS_ERROR:
+                self.errors.append(operation["message"])
             return None
         if frame[0] == TIME:
             self.server_time = struct.unpack_from("<Q", frame, 1)[0]

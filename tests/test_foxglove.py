@@ -87,6 +87,7 @@ def test_a_client_receives_the_bags_messages_live(tmp_path):
         received.setdefault(topic, []).append((log_time, payload))
     client.close()
     assert process.wait(timeout=300) == 0, process.stderr.read() if process.stderr else ""
+    assert client.errors == []  # no subscription refused
     assert client.channels["/axle1/mu_hat"]["encoding"] == "cdr"
     assert client.channels["/axle1/mu_hat"]["schemaEncoding"] == "ros2msg"
     assert client.channels["/axle1/mu_hat"]["schema"] == TYPESTORE.generate_msgdef(
