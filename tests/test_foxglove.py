@@ -77,7 +77,10 @@ def test_a_client_receives_the_bags_messages_live(tmp_path):
     """A run with --foxglove: a client subscribes to /axle1/mu_hat and /clock while the run goes
     on; every message it gets is the bag's message of the same stamp, byte for byte, logged at
     that stamp; the run is still the reference's, bit for bit."""
-    scenario = shortened_paper(tmp_path / "short.yaml", 2.0)
+    # 4 s, not 2: the bridge (nice +10) starts, discovers the graph and listens when the run's
+    # processes leave it the CPU, and nothing waits for it; 2 s (about 4 s of wall time) was at
+    # times over before a client got its 100 messages
+    scenario = shortened_paper(tmp_path / "short.yaml", 4.0)
     port = free_port()
     process = start_run(tmp_path / "run", "--scenario", str(scenario), "--no-analysis", "--foxglove", str(port))
     client = FoxgloveClient(f"ws://127.0.0.1:{port}", timeout=60)
