@@ -43,7 +43,8 @@ def test_a_stopped_node_delays_the_run_and_a_hung_one_ends_it(tmp_path):
     scenario = shortened_scenario("paper", tmp_path / "three.yaml", 3.0, {"axle_count": 2})
     seeker_alone = ("--mode", "containers", "--alone", "/axle2/seeker")  # its own process, the rest in containers
     paused = start_run(tmp_path / "paused", *seeker_alone, "--scenario", str(scenario))
-    hung = start_run(tmp_path / "hung", *seeker_alone, "--scenario", str(scenario), "--hang-timeout", "2")  # under the lease
+    hung = start_run(tmp_path / "hung", *seeker_alone, "--scenario", str(scenario),
+                     "--hang-timeout", "2")  # under the lease: the hang comes first
     pids = []
     try:
         with ThreadPoolExecutor(2) as pool:
