@@ -153,6 +153,11 @@ class HhelNode(Node):
 
     def __init__(self, cli_args: list[str] | None = None, context=None) -> None:
         super().__init__(self.node_name, cli_args=cli_args, context=context)
+        self._published_publisher = self.create_publisher(String, contract.PUBLISHED, LATCHED_QOS)
+        """Its loss report at shutdown. Made first, before the scenario is loaded and the
+        parameters declared (hundreds of milliseconds on a loaded machine): from the moment the
+        graph shows this node by name it shows it as hhel's, whose readers the plant waits for,
+        not as someone else's node that reads nothing (hhel_msgs_py.graph)."""
         leading = declare(self.leading_parameters(), None, self.declare_value)
         self.stack, self.record = leading["stack"], leading["record"]
         self.base_scenario = load_scenario(leading["scenario"])
@@ -181,8 +186,6 @@ class HhelNode(Node):
         """Per-step topics whose subscription waits for the graph to show their publisher."""
         self._subscribe_timer = None
         self.messages = CDR_MESSAGES
-        self._published_publisher = self.create_publisher(String, contract.PUBLISHED, LATCHED_QOS)
-        """Its loss report at shutdown; the graph shows from the start that this node is hhel's."""
         self.graph = GraphView(self)
         self.core = None
         self._core_factory: Callable[[], object] | None = None

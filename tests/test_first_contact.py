@@ -17,12 +17,16 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import rclpy
 from graph_helpers import CONFIG, node_pid, shortened_paper, shortened_scenario, wait_for_subscriber
 from rclpy.time import Time
 
 from hhel_analysis.analysis import analyse_bag
 from hhel_analysis.bag_reader import bag_summary
 from hhel_bringup.isolation import ENV_LOCK_DIR, isolated_environment, reserve_domain_id
+from hhel_msgs_py import node as hhel_node
+from hhel_msgs_py.algorithm import AlgorithmNode
+from hhel_msgs_py.graph import GraphView
 from hhel_plant.stepping import SteppingNode
 from hhel_spec.runner import run_reference
 from hhel_spec.scenario import load_scenario
@@ -345,3 +349,45 @@ def test_a_graph_started_by_hand_runs_once_its_last_node_joins_and_equals_the_re
 def group_of(command: str) -> str:
     """The nodes a command of ORDERS starts, as the plant's start-up log names them."""
     return {"recorder": "/recorder", "axles": "/axle1..8/{controller,observer,seeker}"}[command]
+
+
+def test_a_node_of_ours_is_shown_as_ours_while_it_is_still_being_built(monkeypatch):
+    """A reader of the topology that the graph shows by name is waited for unless it is someone
+    else's node (no /hhel/published publisher: hhel_msgs_py.graph). So a node of ours shows its
+    /hhel/published as soon as its name is in the graph, while its scenario is still being
+    loaded: a processes-mode run on a loaded machine once took step 0 while the recorder was
+    being built, and its bag had no step 0."""
+    reservation = reserve_domain_id()
+    for key, value in isolated_environment(reservation.domain_id).items():
+        monkeypatch.setenv(key, value)
+    loading, release = threading.Event(), threading.Event()
+
+    def slow_load(*args, **kwargs):
+        loading.set()
+        release.wait(120)
+        return load_scenario(*args, **kwargs)
+
+    monkeypatch.setattr(hhel_node, "load_scenario", slow_load)
+    contexts = [rclpy.Context(), rclpy.Context()]
+    for context in contexts:
+        rclpy.init(context=context, domain_id=reservation.domain_id)
+    built: list = []
+    builder = threading.Thread(target=lambda: built.append(
+        AlgorithmNode.for_role("observer", "ntsmo")(["--ros-args", "-r", "__ns:=/axle1"], contexts[1])))
+    probe = rclpy.create_node("probe", context=contexts[0])
+    try:
+        builder.start()
+        assert loading.wait(60)
+        graph, deadline, shown = GraphView(probe), time.monotonic() + 30, (False, False)
+        while time.monotonic() < deadline and shown != (True, True):
+            shown = ("/axle1/observer" in graph.nodes(), "/axle1/observer" in graph.ours())
+            time.sleep(0.05)
+        assert shown == (True, True) and not built  # in the graph as hhel's, its constructor still waiting
+    finally:
+        release.set()
+        builder.join(120)
+        for node in [*built, probe]:
+            node.destroy_node()
+        for context in contexts:
+            rclpy.try_shutdown(context=context)
+        reservation.release()
