@@ -24,7 +24,6 @@ not, a bad parameter).
 from __future__ import annotations
 
 import os
-import signal
 import sys
 
 import rclpy
@@ -36,6 +35,7 @@ from rclpy.task import Future
 from hhel_bringup.graph import NODES, PlantThread, node_class, stop_composed
 from hhel_bringup.recorder import RecorderNode
 from hhel_msgs_py.middleware import use_profile
+from hhel_msgs_py.node import catch_stop_signals
 from hhel_plant.node import PlantNode
 from hhel_spec.registry import registry
 
@@ -77,9 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    stop: list[int] = []
-    for s in (signal.SIGINT, signal.SIGTERM):  # caught until the process exits: the orchestrator's SIGINT
-        signal.signal(s, lambda signum, frame: stop.append(signum))  # may come while the nodes are torn down
+    stop = catch_stop_signals()  # the orchestrator's SIGINT may come while the nodes are torn down
     use_profile()
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # no global arguments: each node has its own
     executor = EventsExecutor()

@@ -52,6 +52,7 @@ from hhel_msgs_py import contract
 from hhel_msgs_py.echo import message_class
 from hhel_msgs_py.graph import Settling
 from hhel_msgs_py.middleware import use_profile
+from hhel_msgs_py.node import catch_stop_signals
 
 DEFAULT_PORT = 8765
 """Foxglove's default WebSocket port."""
@@ -208,6 +209,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"foxglove: cannot serve on {args.host}:{args.port}: in use, or not an address of this machine",
               file=sys.stderr)
         return 2
+    stop = catch_stop_signals()  # the orchestrator's SIGINT must not land in a callback
     use_profile()
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     try:
@@ -217,10 +219,8 @@ def main(argv: list[str] | None = None) -> int:
         executor = EventsExecutor()
         executor.add_node(bridge)
         try:
-            while rclpy.ok() and bridge.failure is None:
+            while rclpy.ok() and bridge.failure is None and not stop:
                 executor.spin_once(timeout_sec=0.5)
-        except KeyboardInterrupt:
-            pass
         finally:
             bridge.stop()
         if bridge.failure is not None:

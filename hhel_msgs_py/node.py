@@ -486,20 +486,28 @@ def node_main(node_class: type[HhelNode]) -> Callable[[], None]:
     return lambda: sys.exit(run_node(node_class))
 
 
+def catch_stop_signals() -> list[int]:
+    """SIGINT and SIGTERM caught from now until the process exits: each one received is appended
+    to the list returned, for the spin loop to end on, and nothing is raised. A KeyboardInterrupt
+    raised in a callback is logged by the executor as FATAL; one raised while rclpy's objects are
+    destroyed (a user's second Ctrl-C, or the orchestrator's and the terminal's) aborts the process
+    (pybind11's terminate)."""
+    stop: list[int] = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda received, frame: stop.append(received))
+    return stop
+
+
 def run_node(node_class: type[HhelNode], args: list[str] | None = None) -> int:
     """`python -m hhel_<pkg>` entry: init, say in which domain the node started (the first thing
     to check when nodes started by hand do not see each other), spin on an EventsExecutor until
     the node is done or SIGINT / SIGTERM arrives, report what was published; the exit code (0
     when stopped). With -h or --help: print the node's help instead, creating no ROS context
-    (hhel_msgs_py.usage). SIGINT and SIGTERM stay caught until the process ends: a second SIGINT
-    (a user's second Ctrl-C, or the orchestrator's and the terminal's) raising KeyboardInterrupt
-    while rclpy's objects are destroyed aborts the process (pybind11's terminate)."""
+    (hhel_msgs_py.usage). SIGINT and SIGTERM stay caught until the process ends (catch_stop_signals)."""
     args = args if args is not None else sys.argv
     if wants_help(args):
         return print_help(node_class, args)
-    stop: list[int] = []
-    for s in (signal.SIGINT, signal.SIGTERM):  # kept to the process's end: see the docstring
-        signal.signal(s, lambda signum, frame: stop.append(signum))
+    stop = catch_stop_signals()
     use_profile()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None

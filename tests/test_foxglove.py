@@ -90,6 +90,8 @@ def test_a_client_receives_the_bags_messages_live(tmp_path):
         received.setdefault(topic, []).append((log_time, payload))
     client.close()
     assert process.wait(timeout=300) == 0, process.stderr.read() if process.stderr else ""
+    bridge_log = (tmp_path / "run" / "logs" / "foxglove_bridge.log").read_text()
+    assert "FATAL" not in bridge_log and "Error occurred" not in bridge_log, bridge_log  # stopped cleanly
     assert client.errors == []  # no subscription refused
     assert client.channels["/axle1/mu_hat"]["encoding"] == "cdr"
     assert client.channels["/axle1/mu_hat"]["schemaEncoding"] == "ros2msg"
