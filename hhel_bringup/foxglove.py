@@ -102,11 +102,10 @@ class FoxgloveBridge(Node):
         """Topic -> the clients subscribed to its channel (the server's thread writes it)."""
         self.lock = threading.Lock()
         self.latest_clock = 0
-        self.under_way = False
-        """A /clock has come: the graph is complete (the plant took step 0)."""
         self.first_clock = self.create_subscription(message_class(contract.message_type(contract.CLOCK)),
                                                     contract.CLOCK, self.on_first_clock, LIVE_QOS, raw=True)
-        """Until one comes (best effort: the run never waits for it)."""
+        """Until a /clock comes, the graph complete (the plant took step 0); None after (best
+        effort: the run never waits for it)."""
         self.settling = Settling(Clock(clock_type=ClockType.STEADY_TIME))
         self.timer = self.create_timer(DISCOVERY_PERIOD, self.update)
         self.update()
@@ -122,7 +121,6 @@ class FoxgloveBridge(Node):
             return
         self.destroy_subscription(self.first_clock)
         self.first_clock = None
-        self.under_way = True
         self.update()
 
     def serve(self) -> None:
@@ -157,9 +155,10 @@ class FoxgloveBridge(Node):
                 self.types[topic] = types[0]
                 self.channels[topic] = foxglove.Channel(topic, schema=schema(types[0]), message_encoding="cdr",
                                                         context=self.sdk)
-        settled = self.settling.settled(tuple(sorted(topic for topic, _ in names_and_types)))
-        if self.server is None and self.under_way and settled:
-            self.serve()
+        if self.server is None:
+            settled = self.settling.settled(tuple(sorted(topic for topic, _ in names_and_types)))
+            if settled and self.first_clock is None:
+                self.serve()
         with self.lock:
             wanted = {topic for topic, clients in self.wanted.items() if clients and topic in self.types}
         if wanted and contract.CLOCK in self.types:

@@ -357,9 +357,6 @@ def test_a_node_of_ours_is_shown_as_ours_while_it_is_still_being_built(monkeypat
     /hhel/published as soon as its name is in the graph, while its scenario is still being
     loaded: a processes-mode run on a loaded machine once took step 0 while the recorder was
     being built, and its bag had no step 0."""
-    reservation = reserve_domain_id()
-    for key, value in isolated_environment(reservation.domain_id).items():
-        monkeypatch.setenv(key, value)
     loading, release = threading.Event(), threading.Event()
 
     def slow_load(*args, **kwargs):
@@ -368,26 +365,28 @@ def test_a_node_of_ours_is_shown_as_ours_while_it_is_still_being_built(monkeypat
         return load_scenario(*args, **kwargs)
 
     monkeypatch.setattr(hhel_node, "load_scenario", slow_load)
-    contexts = [rclpy.Context(), rclpy.Context()]
-    for context in contexts:
-        rclpy.init(context=context, domain_id=reservation.domain_id)
-    built: list = []
-    builder = threading.Thread(target=lambda: built.append(
-        AlgorithmNode.for_role("observer", "ntsmo")(["--ros-args", "-r", "__ns:=/axle1"], contexts[1])))
-    probe = rclpy.create_node("probe", context=contexts[0])
-    try:
-        builder.start()
-        assert loading.wait(60)
-        graph, deadline, shown = GraphView(probe), time.monotonic() + 30, (False, False)
-        while time.monotonic() < deadline and shown != (True, True):
-            shown = ("/axle1/observer" in graph.nodes(), "/axle1/observer" in graph.ours())
-            time.sleep(0.05)
-        assert shown == (True, True) and not built  # in the graph as hhel's, its constructor still waiting
-    finally:
-        release.set()
-        builder.join(120)
-        for node in [*built, probe]:
-            node.destroy_node()
+    with reserve_domain_id() as reservation:
+        for key, value in isolated_environment(reservation.domain_id).items():
+            monkeypatch.setenv(key, value)
+        contexts = [rclpy.Context(), rclpy.Context()]
         for context in contexts:
-            rclpy.try_shutdown(context=context)
-        reservation.release()
+            rclpy.init(context=context, domain_id=reservation.domain_id)
+        built: list = []
+        builder = threading.Thread(target=lambda: built.append(
+            AlgorithmNode.for_role("observer", "ntsmo")(["--ros-args", "-r", "__ns:=/axle1"], contexts[1])))
+        probe = rclpy.create_node("probe", context=contexts[0])
+        try:
+            builder.start()
+            assert loading.wait(60)
+            graph, deadline, shown = GraphView(probe), time.monotonic() + 30, (False, False)
+            while time.monotonic() < deadline and shown != (True, True):
+                shown = ("/axle1/observer" in graph.nodes(), "/axle1/observer" in graph.ours())
+                time.sleep(0.05)
+            assert shown == (True, True) and not built  # in the graph as hhel's, its constructor still waiting
+        finally:
+            release.set()
+            builder.join(120)
+            for node in [*built, probe]:
+                node.destroy_node()
+            for context in contexts:
+                rclpy.try_shutdown(context=context)
