@@ -164,19 +164,21 @@ class BagWriter:
 
     def write(self, topic: str, log_time_ns: int, cdr: bytes | memoryview) -> None:
         """Append one serialized message of a registered topic, logged at `log_time_ns` [ns]
-        (nothing once writing has failed)."""
+        (nothing once writing has failed). Written as rosbags' Writer.write writes it, without
+        that method's checks, which cannot fail here (a connection this bag registered, no
+        per-message compression): its search of the connection in a list of them took a third
+        of the recorder's time per message."""
         if self.failure is not None:
             return
-        connection, start = self.connections[topic], self.file.position
+        connection, start, writer = self.connections[topic], self.file.position, self.writer
         try:
-            self.writer.write(connection, log_time_ns, cdr)
+            writer.storage.write(connection, log_time_ns, cdr)
         except OSError as error:  # writing the chunk the message closed
-            writer = self.writer  # the message is in rosbags' pending chunk: account for it as rosbags would have
-            writer.counts[connection.id] += 1
-            writer.min_timestamp, writer.max_timestamp = (min(log_time_ns, writer.min_timestamp),
-                                                          max(log_time_ns, writer.max_timestamp))
             self.file.cut(start)
             self.fail(error)
+        writer.counts[connection.id] += 1  # in the bag, or in rosbags' pending chunk that close() writes
+        writer.min_timestamp = min(log_time_ns, writer.min_timestamp)
+        writer.max_timestamp = max(log_time_ns, writer.max_timestamp)
 
     def write_message(self, topic: str, log_time_ns: int, message: Any) -> None:
         """Serialize a rosbags message of a contract topic with rosbags and append it."""

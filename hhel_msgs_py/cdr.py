@@ -145,6 +145,32 @@ def _vector_layout(frame_id: str, angular: bool) -> tuple[bytes, int]:
     return writer.bytes(), at
 
 
+_PADDING = (b"", b"\x00\x00\x00", b"\x00\x00", b"\x00")
+"""The zeros that align offset o to 4 bytes: _PADDING[o % 4] (o counted from the buffer's start,
+which aligns as counting from the end of the 4-byte encapsulation header does)."""
+
+
+def _counted_string(text: str) -> bytes:
+    """A CDR string without its alignment: uint32 length (with the NUL), the bytes, the NUL."""
+    data = text.encode()
+    return _UINT32.pack(len(data) + 1) + data + b"\x00"
+
+
+@functools.cache
+def _truth_layout(axle: int, surface: str) -> tuple[bytes, tuple[bytes, ...], tuple[bytes, bytes]]:
+    """The parts of axle N's /axleN/truth on `surface` that do not change from step to step: the
+    bytes before its first key (a zero stamp, its one status, the pair count), each
+    TRUTH_FIELDS key as a counted string, and the last pair ("surface", surface)'s two."""
+    writer = CdrWriter()
+    writer.header(0, 1.0)
+    writer.uint32(1)
+    writer.status(DIAGNOSTIC_OK, f"axle{axle}/truth", surface, joint_name(axle), ())
+    head = bytearray(writer.bytes())
+    head[-4:] = _UINT32.pack(len(TRUTH_FIELDS) + 1)
+    return (bytes(head), tuple(_counted_string(key) for key in TRUTH_FIELDS),
+            (_counted_string("surface"), _counted_string(surface)))
+
+
 class CdrBuilder:
     """convert.MessageBuilder's methods, returning serialized CDR (bytes) instead of messages."""
 
@@ -217,13 +243,22 @@ class CdrBuilder:
         return writer.bytes()
 
     def truth(self, axle: int, step: int, control_rate: float, values: dict[str, float], surface: str) -> bytes:
-        """/axleN/truth: TRUTH_FIELDS (repr, exact) and the surface name."""
-        writer = CdrWriter()
-        writer.header(step, control_rate)
-        writer.uint32(1)
-        pairs = [(key, repr(float(values[key]))) for key in TRUTH_FIELDS] + [("surface", surface)]
-        writer.status(DIAGNOSTIC_OK, f"axle{axle}/truth", surface, joint_name(axle), pairs)
-        return writer.bytes()
+        """/axleN/truth: TRUTH_FIELDS (repr, exact) and the surface name. Written as
+        CdrWriter.status would, from the parts that stay the same while the surface does
+        (_truth_layout): eight per step, the plant's costliest message."""
+        head, keys, surface_pair = _truth_layout(axle, surface)
+        parts = [head[:4], _STAMP.pack(*stamp_of_step(step, control_rate)), head[12:]]
+        at = len(head)
+        for key, field in zip(keys, TRUTH_FIELDS):
+            for text in (key, _counted_string(repr(float(values[field])))):
+                padding = _PADDING[at % 4]
+                parts += (padding, text)
+                at += len(padding) + len(text)
+        for text in surface_pair:
+            padding = _PADDING[at % 4]
+            parts += (padding, text)
+            at += len(padding) + len(text)
+        return b"".join(parts)
 
     def diagnostics(self, step: int, control_rate: float, axles: Sequence[AxleDiagnostic],
                     locomotive: int | None = None) -> bytes:
@@ -427,8 +462,12 @@ class SignalReader:
 
     def __call__(self, data: bytes) -> tuple[float, ...]:
         """The signal's quantities, in order."""
-        if len(data) == self.size and all(data[start:end] == span for start, end, span in self.fixed):
-            return self.values.unpack_from(data)
+        if len(data) == self.size:
+            for start, end, span in self.fixed:  # a loop, not all(...): no generator per message
+                if data[start:end] != span:
+                    break
+            else:
+                return self.values.unpack_from(data)
         return read_signal(self.signal, data, self.count)
 
 

@@ -370,9 +370,11 @@ class HhelNode(Node):
         for topic in topics:
             self.step_subscription(topic, lambda data, t=topic: join.add(t, contract.step_of_cdr(data, rate), data))
 
-    @property
+    @functools.cached_property
     def control_rate(self) -> float:
-        """Control rate [Hz] (declared by scenario_with_parameters)."""
+        """Control rate [Hz] (declared by scenario_with_parameters), read once: the stamps a node
+        reads and those it writes are of one rate, and a parameter lookup per message cost more
+        than the message's own conversion."""
         return self.get_parameter("control_rate").value
 
     @classmethod
