@@ -13,7 +13,9 @@ another process, sends to other processes, hops one after the other on the lock-
 the step time it costs beyond composed's per delivery (its mean step minus composed's, with the
 same recording, over its deliveries: a net figure, in which a second core's work counts against
 it). Then the floor (hhel_bringup.floor: the same topics, hops
-and message sizes, no algorithm) and the composed graph's step time over the floor's; then the
+and message sizes, no algorithm), the composed graph's step time over the floor's and the
+fastest a composed + recorder step can be (the floor's with the recorder plus the reference's
+step: the messages and the computation, one after the other on one thread); then the
 real-time mode (--realtime) of both graph modes at 1 kHz and 500 Hz: the share of commands that
 missed their period, how often the plant itself was late, the answer time per step and the
 machine's load average when the run began (the others' load counts in real time), beside
@@ -283,6 +285,9 @@ def main(argv: list[str] | None = None) -> int:
             if name in results["runs"]:
                 results[f"{name}_over_floor"] = (results["runs"][name]["step_mean_ms"]
                                                  / results["floor"][floor]["step_mean_ms"])
+        if "reference" in results["runs"]:
+            results["composed+recorder_bound"] = lower_bound(results["runs"]["reference"],
+                                                             results["floor"]["with recorder"], scenario.control_rate)
         results["realtime"] = {}
         for mode in args.realtime_modes:
             for rate in args.realtime_rates:
@@ -315,6 +320,10 @@ def main(argv: list[str] | None = None) -> int:
     for name, floor in (("composed", "without recorder"), ("composed+recorder", "with recorder")):
         if f"{name}_over_floor" in results:
             print(f"{name}: mean step time / floor {floor} = {results[f'{name}_over_floor']:.2f}")
+    if "composed+recorder_bound" in results:
+        bound = results["composed+recorder_bound"]
+        print(f"composed+recorder at best (the floor with recorder + the reference's step): "
+              f"{bound['step_mean_ms']:.3f} ms per step, {bound['real_time_factor']:.3f}x real time")
     if "analysis" in results:
         timing = results["analysis"]
         print(f"analysis of the {timing['run']} run's bag ({timing['messages']} messages): "
@@ -340,6 +349,14 @@ def main(argv: list[str] | None = None) -> int:
         args.json.write_text(json.dumps(results, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0
+
+
+def lower_bound(reference: dict, floor: dict, control_rate: float) -> dict:
+    """The fastest a composed + recorder step can be: the floor's with the recorder (the graph's
+    messages, nothing computed) plus the reference's (the same computation, no ROS), both on the
+    one executor thread; step time [ms] and the real-time factor it allows."""
+    step_mean_ms = floor["step_mean_ms"] + reference["step_mean_ms"]
+    return {"step_mean_ms": step_mean_ms, "real_time_factor": 1e3 / (control_rate * step_mean_ms)}
 
 
 def scaling(base: Path, work: Path, duration: float, axle_counts: list[int], rates: list[float]) -> dict[str, dict]:

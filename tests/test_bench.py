@@ -45,6 +45,8 @@ def test_benchmark_runs_and_writes_every_figure(tmp_path):
     for floor in ("without recorder", "with recorder"):
         assert {"steps", "steps_per_s", "step_p50_ms", "step_p99_ms", "step_mean_ms"} <= figures["floor"][floor].keys()
     assert figures["composed+recorder_over_floor"] > 0
+    bound = figures["composed+recorder_bound"]
+    assert bound["step_mean_ms"] > figures["floor"]["with recorder"]["step_mean_ms"] and "at best" in result.stdout
     analysis = figures["analysis"]
     assert analysis["run"] == "composed+recorder" and analysis["messages"] > 0
     assert {"read", "record", "metrics", "cpu"} <= analysis.keys() and "analysis of the" in result.stdout
