@@ -7,11 +7,12 @@ Endpoints and matches come from DDS discovery itself and are reliable. Node name
 separate topic (ros_discovery_info) whose samples can be overwritten under load, so a node may
 show its endpoints long before, or without, its name: readiness never waits for a name, it
 counts subscriptions. A reader the stack's topology names is waited for unless the graph shows
-it by name as a node of someone else's that does not subscribe: a node of ours publishes
-/hhel/published (its loss report at shutdown) from its start and subscribes to everything its
-algorithm reads (each per-step topic once its graph shows the publisher,
+it by name, with its publishers, as a node of someone else's that does not subscribe: a node of
+ours publishes /hhel/published (its loss report at shutdown) from its start and subscribes to
+everything its algorithm reads (each per-step topic once its graph shows the publisher,
 HhelNode.step_subscription); of any other node only what it has is waited for, once the graph has stopped
-changing (Settling).
+changing (Settling). A node whose name has come but none of its publishers (its name and its
+endpoints travel apart) is not judged yet: it is waited for as one of ours.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Hashable, Iterable
 from dataclasses import dataclass
 
-from rclpy.node import Node
+from rclpy.node import Node, NodeNameNonExistentError
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from hhel_msgs_py import contract
@@ -61,6 +62,16 @@ class GraphView:
         """The nodes that are hhel's own (they publish /hhel/published)."""
         return {fqn(i.node_name, i.node_namespace) for i in self.node.get_publishers_info_by_topic(contract.PUBLISHED)}
 
+    def shows_publishers(self, name: str) -> bool:
+        """The graph shows publishers of node `name` (FQN): its endpoints have come (every rclpy
+        or rclcpp node publishes /rosout and /parameter_events). A node whose name has come over
+        ros_discovery_info before its endpoints over discovery, as on a loaded machine, shows none."""
+        namespace, _, node_name = name.rpartition("/")
+        try:
+            return bool(self.node.get_publisher_names_and_types_by_node(node_name, namespace or "/"))
+        except NodeNameNonExistentError:
+            return False
+
     def subscribers(self, topic: str) -> list:
         """TopicEndpointInfo of every subscription on `topic`."""
         return self.node.get_subscriptions_info_by_topic(topic)
@@ -73,15 +84,15 @@ class GraphView:
         """Why `publisher` may not publish yet without a reader missing its message, and what the
         graph showed on its topic (for Settling). Every reader of the topology (`readers`, node
         FQNs) must have a subscription there, but one that the graph shows by name (in
-        `present`) as not hhel's (not in `ours`) and not subscribed; a subscription whose node's
-        name is unknown counts for any reader. Every subscription the publisher can serve must
-        be matched."""
+        `present`), with its publishers, as not hhel's (not in `ours`) and not subscribed; a
+        subscription whose node's name is unknown counts for any reader. Every subscription the
+        publisher can serve must be matched."""
         topic = publisher.topic_name
         infos = self.subscribers(topic)
         compatible = [i for i in infos if servable(publisher.qos_profile, i.qos_profile)]
         names = [fqn(i.node_name, i.node_namespace) for i in compatible]
         anonymous = sum(UNKNOWN_NAME in name for name in names)
-        required = [r for r in readers if r in names or r not in present or r in ours]
+        required = [r for r in readers if r in names or r not in present or r in ours or not self.shows_publishers(r)]
         unsubscribed = [r for r in required if r not in names]
         matched = publisher.get_subscription_count()
         state = Unready(topic, tuple(unsubscribed) if len(unsubscribed) > anonymous else (),

@@ -390,3 +390,30 @@ def test_a_node_of_ours_is_shown_as_ours_while_it_is_still_being_built(monkeypat
                 node.destroy_node()
             for context in contexts:
                 rclpy.try_shutdown(context=context)
+
+
+def test_a_reader_whose_name_came_before_its_endpoints_is_waited_for():
+    """A node's name and its endpoints reach a graph apart (ros_discovery_info, DDS discovery):
+    on a loaded machine an observer once saw /recorder by name with none of its endpoints, took
+    it for someone else's node that does not read /axle2/mu_hat, published step 0 before the
+    recorder subscribed, and the bag had no step 0 of it. Such a reader is waited for; once the
+    graph shows its publishers without /hhel/published and it has not subscribed, it is not."""
+    shown: dict[str, list] = {"/recorder": []}
+
+    def publishers_of(name, namespace):
+        if f"{namespace.rstrip('/')}/{name}" not in shown:
+            raise rclpy.node.NodeNameNonExistentError("no such node")
+        return shown[f"{namespace.rstrip('/')}/{name}"]
+
+    view = GraphView(SimpleNamespace(get_subscriptions_info_by_topic=lambda topic: [],
+                                     get_publisher_names_and_types_by_node=publishers_of))
+    publisher = SimpleNamespace(topic_name="/axle2/mu_hat", qos_profile=hhel_node.STEP_QOS,
+                                get_subscription_count=lambda: 0)
+    present, ours = {"/recorder", "/axle2/observer"}, {"/axle2/observer"}
+    state, _ = view.unready(publisher, ("/recorder",), present, ours)
+    assert state.unsubscribed == ("/recorder",)
+    shown["/recorder"] = [("/rosout", ["rcl_interfaces/msg/Log"])]
+    state, _ = view.unready(publisher, ("/recorder",), present, ours)
+    assert not state
+    state, _ = view.unready(publisher, ("/recorder",), present, ours | {"/recorder"})
+    assert state.unsubscribed == ("/recorder",)
