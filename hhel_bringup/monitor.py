@@ -41,9 +41,8 @@ class MonitorNode(HhelNode):
                 self.create_subscription(String, contract.in_locomotive(contract.TIMING, number),
                                          lambda m, n=number: self.plant_timing.update({n: yaml.safe_load(m.data)}),
                                          LATCHED_QOS)
-        self.create_subscription(
-            Clock, contract.CLOCK, self.on_clock, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-        )
+        self.create_subscription(Clock, contract.CLOCK, self.on_clock,
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
 
     def report_fault(self, node: str, event: str, code: int | None = None) -> None:
         """/hhel/faults: node process `node` (FQN) `exited` with `code` or was `respawned`."""
@@ -60,9 +59,10 @@ class MonitorNode(HhelNode):
         """The plant's wall-clock timing of the run (contract.timing_text)."""
         self.timing = yaml.safe_load(message.data)
 
-    def on_clock(self, message: Clock) -> None:
-        """Latest step k of the run."""
-        self.step = contract.step_of(message, self.rate)
+    def on_clock(self, data: bytes) -> None:
+        """Latest step k of the run (/clock taken serialized: in composed mode this runs on the
+        lock-step's thread, each step)."""
+        self.step = contract.step_of_cdr(data, self.rate)
 
     def hear_from_bag(self, bag: Path) -> bool:
         """Take the run's last /hhel/status and /hhel/timing from the closed `bag` (the recorder
