@@ -6,7 +6,8 @@ and per axle motor_state and truth; each axle's observer forwards motor_state ->
 seeker mu_hat -> creep_ref, its controller joins the five inputs of the step and sends
 torque_cmd; the plant takes the next step once every torque_cmd is in. An optional raw
 subscriber stands for the recorder (it receives everything and writes nothing). The bytes are
-the graph's own (hhel_msgs_py.cdr), with the step's stamp written into them; nothing is
+the graph's own (hhel_msgs_py.cdr), with the step's stamp written into them, published as
+HhelNode.publish does (rclpy's publisher handle); nothing is
 computed, so the time per step is what ROS 2 in Python costs, the floor under the graph.
 
 Real time (`RealtimeFloorGraph`, `measure_realtime_floor`): the same graph with the plant on a
@@ -131,10 +132,10 @@ class FloorGraph:
                 del pending[step]
                 for stale in [s for s in pending if s < step]:
                     del pending[stale]  # real time: an input of it was skipped, it never completes
-                torque_cmd.publish(restamped(command, step, rate))
+                torque_cmd.handle.publish_raw(restamped(command, step, rate))
 
         def forward(publisher, template):
-            return lambda data: publisher.publish(template[:4] + data[4:12] + template[12:])
+            return lambda data: publisher.handle.publish_raw(template[:4] + data[4:12] + template[12:])
 
         def subscribe(node: Node, topic: str, callback) -> None:
             node.create_subscription(message_class(contract.message_type(topic)), topic, callback, self.reader_qos,
@@ -149,7 +150,7 @@ class FloorGraph:
         """Every plant message of the current step."""
         self.started = time.perf_counter()
         for topic, template in self.templates.items():
-            self.publishers[topic].publish(restamped(template, self.step, self.rate))
+            self.publishers[topic].handle.publish_raw(restamped(template, self.step, self.rate))
 
     def on_command(self, axle: int, data: bytes) -> None:
         """Next step once every axle's command of this step is in."""

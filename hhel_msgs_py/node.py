@@ -269,8 +269,10 @@ class HhelNode(Node):
         return publisher
 
     def publish(self, publisher, message: bytes) -> None:
-        """Publish a serialized message and count it."""
-        publisher.publish(message)
+        """Publish a serialized message and count it. Handed to rclpy's publisher handle straight
+        (its publish_raw): Publisher.publish's type checks and handle guard cost as much as the
+        call into rcl, and no publisher of a node is destroyed while it spins."""
+        publisher.handle.publish_raw(message)
         self._published[publisher] += 1
 
     def published(self) -> dict[str, int]:
