@@ -274,11 +274,14 @@ def step_of_stamp(sec: int, nanosec: int, control_rate: float) -> int:
     return round((sec * 1_000_000_000 + nanosec) / period_ns(control_rate))
 
 
+_STAMPS = (struct.Struct(">iI"), struct.Struct("<iI"))
+"""builtin_interfaces/Time in big- and little-endian CDR, by the encapsulation's endianness bit."""
+
+
 def log_time(cdr: bytes | memoryview) -> int:
     """Sim time [ns] of a serialized per-step message: its header stamp (or Clock's clock), the
     first field of every per-step type, right after the 4-byte CDR encapsulation header."""
-    byte_order = "<" if cdr[1] & 1 else ">"
-    sec, nanosec = struct.unpack_from(byte_order + "iI", cdr, 4)
+    sec, nanosec = _STAMPS[cdr[1] & 1].unpack_from(cdr, 4)
     return sec * 1_000_000_000 + nanosec
 
 
