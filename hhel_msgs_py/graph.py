@@ -17,6 +17,7 @@ endpoints travel apart) is not judged yet: it is waited for as one of ours.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Hashable, Iterable
 from dataclasses import dataclass
 
@@ -53,6 +54,19 @@ class GraphView:
 
     def __init__(self, node: Node) -> None:
         self.node = node
+        self.stale: dict[tuple[int, ...], float] = {}
+        """Endpoint GID -> until when (time.monotonic() [s]) it is not counted (`forget`)."""
+
+    def forget(self, gids: Iterable[tuple[int, ...]], seconds: float) -> None:
+        """Count these endpoints for `seconds` of wall-clock time no more: a dead process's, which
+        DDS keeps in the graph (and its writers matched to them) until its lease runs out."""
+        until = time.monotonic() + seconds
+        self.stale.update(dict.fromkeys(gids, until))
+
+    def counted(self, infos: list) -> list:
+        """The endpoints of `infos` not forgotten."""
+        now = time.monotonic()
+        return [i for i in infos if self.stale.get(tuple(i.endpoint_gid), now) <= now]
 
     def nodes(self) -> set[str]:
         """FQNs of every node in the domain."""
@@ -86,15 +100,17 @@ class GraphView:
         FQNs) must have a subscription there, but one that the graph shows by name (in
         `present`), with its publishers, as not hhel's (not in `ours`) and not subscribed; a
         subscription whose node's name is unknown counts for any reader. Every subscription the
-        publisher can serve must be matched."""
+        publisher can serve must be matched. Forgotten subscriptions (`forget`) count for no
+        reader, and neither among the publisher's matches."""
         topic = publisher.topic_name
         infos = self.subscribers(topic)
-        compatible = [i for i in infos if servable(publisher.qos_profile, i.qos_profile)]
+        servable_infos = [i for i in infos if servable(publisher.qos_profile, i.qos_profile)]
+        compatible = self.counted(servable_infos)
         names = [fqn(i.node_name, i.node_namespace) for i in compatible]
         anonymous = sum(UNKNOWN_NAME in name for name in names)
         required = [r for r in readers if r in names or r not in present or r in ours or not self.shows_publishers(r)]
         unsubscribed = [r for r in required if r not in names]
-        matched = publisher.get_subscription_count()
+        matched = publisher.get_subscription_count() - (len(servable_infos) - len(compatible))
         state = Unready(topic, tuple(unsubscribed) if len(unsubscribed) > anonymous else (),
                         max(0, len(compatible) - matched))
         return state, (topic, frozenset(tuple(i.endpoint_gid) for i in infos), matched)

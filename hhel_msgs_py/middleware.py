@@ -21,6 +21,7 @@ safe until it is back.
 from __future__ import annotations
 
 import os
+import xml.etree.ElementTree as ElementTree
 from collections.abc import MutableMapping
 from pathlib import Path
 
@@ -40,3 +41,13 @@ def with_profile(environ: MutableMapping[str, str]) -> MutableMapping[str, str]:
 def use_profile() -> None:
     """Name hhel's profile in this process's environment (if none is named); call before rclpy.init()."""
     with_profile(os.environ)
+
+
+def lease_duration() -> float:
+    """[s] The participant lease of hhel's profile (its leaseDuration): how long DDS keeps a dead
+    process's endpoints in the graph."""
+    for element in ElementTree.parse(PROFILE).getroot().iter():
+        if element.tag.endswith("leaseDuration"):
+            seconds = {child.tag.rsplit("}", 1)[-1]: int(child.text) for child in element}
+            return seconds["sec"] + seconds["nanosec"] * 1e-9
+    raise ValueError(f"{PROFILE}: no leaseDuration")

@@ -67,7 +67,8 @@ from std_msgs.msg import String
 
 from hhel_core.signals import COMMAND, bogie_count
 from hhel_msgs_py import cdr, contract
-from hhel_msgs_py.graph import group_names
+from hhel_msgs_py.graph import fqn, group_names
+from hhel_msgs_py.middleware import lease_duration
 from hhel_msgs_py.node import LATCHED_QOS
 from hhel_msgs_py.parameters import REALTIME, Entry, Parameter, Section
 from hhel_plant.failsafe import FailSafeSettings, fail_safe_torque
@@ -533,6 +534,8 @@ class PlantNode(SteppingNode):
             return
         self.dead_nodes.add(node)
         self.trust.clear()
+        if not self.started:
+            self.forget_readers(node)
         if node == self.sander and self.started:
             self.fault_sander(f"node {node} exited with code {report.get('code')}")
             return
@@ -544,6 +547,16 @@ class PlantNode(SteppingNode):
             return
         if axle in self.controlled and self.started:
             self.fault(axle, f"node {node} exited with code {report.get('code')}")
+
+    def forget_readers(self, node: str) -> None:
+        """`node` died before step 0: its subscriptions of the plant's topics stay in the graph
+        (and matched) until its lease runs out, and would count as those of its respawned
+        instance, which then missed step 0 (the run hung). They count no more, for the lease and
+        a second (a user's own profile with a longer lease: from then on they count again)."""
+        gids = [tuple(info.endpoint_gid) for publisher in self.step_publishers()
+                for info in self.get_subscriptions_info_by_topic(publisher.topic_name)
+                if fqn(info.node_name, info.node_namespace) == node]
+        self.graph.forget(gids, lease_duration() + 1.0)
 
     def check_progress(self) -> None:
         """Watchdog (steady clock): foreign command publishers, axle nodes that left the graph; in

@@ -417,3 +417,30 @@ def test_a_reader_whose_name_came_before_its_endpoints_is_waited_for():
     assert not state
     state, _ = view.unready(publisher, ("/recorder",), present, ours | {"/recorder"})
     assert state.unsubscribed == ("/recorder",)
+
+
+def test_a_dead_readers_subscription_does_not_stand_for_its_respawned_instance():
+    """A node killed before step 0 keeps its subscriptions in the graph, matched, until its lease
+    runs out: the plant counted the dead observer's for its respawned instance, took step 0
+    before the new one subscribed, and the run hung at step 0. Forgotten (PlantNode.forget_readers),
+    they count neither as the observer's subscription nor among the matches."""
+    def subscription(gid: int) -> SimpleNamespace:
+        return SimpleNamespace(node_name="observer", node_namespace="/axle1", qos_profile=hhel_node.STEP_QOS,
+                               endpoint_gid=[gid] * 16)
+
+    shown = [subscription(1)]
+    view = GraphView(SimpleNamespace(get_subscriptions_info_by_topic=lambda topic: list(shown)))
+    matched = [1]
+    publisher = SimpleNamespace(topic_name="/axle1/motor_state", qos_profile=hhel_node.STEP_QOS,
+                                get_subscription_count=lambda: matched[0])
+    present = ours = {"/axle1/observer"}
+    assert not view.unready(publisher, ("/axle1/observer",), present, ours)[0]  # the dead one stands for it
+    view.forget([tuple([1] * 16)], 60.0)
+    assert view.unready(publisher, ("/axle1/observer",), present, ours)[0].unsubscribed == ("/axle1/observer",)
+    shown.append(subscription(2))  # the respawned instance subscribes, not matched yet
+    state = view.unready(publisher, ("/axle1/observer",), present, ours)[0]
+    assert state.unsubscribed == () and state.unmatched == 1
+    matched[0] = 2
+    assert not view.unready(publisher, ("/axle1/observer",), present, ours)[0]
+    view.forget([tuple([1] * 16)], 0.0)  # the forgetting has lapsed: counted again
+    assert view.unready(publisher, ("/axle1/observer",), present, ours)[0].unmatched == 0
