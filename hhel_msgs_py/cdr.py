@@ -249,12 +249,9 @@ class CdrBuilder:
         head, keys, surface_pair = _truth_layout(axle, surface)
         parts = [head[:4], _STAMP.pack(*stamp_of_step(step, control_rate)), head[12:]]
         at = len(head)
-        for key, field in zip(keys, TRUTH_FIELDS):
-            for text in (key, _counted_string(repr(float(values[field])))):
-                padding = _PADDING[at % 4]
-                parts += (padding, text)
-                at += len(padding) + len(text)
-        for text in surface_pair:
+        pairs = [text for key, field in zip(keys, TRUTH_FIELDS)
+                 for text in (key, _counted_string(repr(float(values[field]))))]
+        for text in (*pairs, *surface_pair):
             padding = _PADDING[at % 4]
             parts += (padding, text)
             at += len(padding) + len(text)

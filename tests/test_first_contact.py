@@ -401,9 +401,10 @@ def test_a_reader_whose_name_came_before_its_endpoints_is_waited_for():
     shown: dict[str, list] = {"/recorder": []}
 
     def publishers_of(name, namespace):
-        if f"{namespace.rstrip('/')}/{name}" not in shown:
+        node = f"{namespace.rstrip('/')}/{name}"
+        if node not in shown:
             raise rclpy.node.NodeNameNonExistentError("no such node")
-        return shown[f"{namespace.rstrip('/')}/{name}"]
+        return shown[node]
 
     view = GraphView(SimpleNamespace(get_subscriptions_info_by_topic=lambda topic: [],
                                      get_publisher_names_and_types_by_node=publishers_of))
