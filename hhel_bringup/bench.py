@@ -13,9 +13,13 @@ another process, sends to other processes, hops one after the other on the lock-
 the step time it costs beyond composed's per delivery (its mean step minus composed's, with the
 same recording, over its deliveries: a net figure, in which a second core's work counts against
 it). Then the floor (hhel_bringup.floor: the same topics, hops
-and message sizes, no algorithm), the composed graph's step time over the floor's and the
-fastest a composed + recorder step can be (the floor's with the recorder plus the reference's
-step: the messages and the computation, one after the other on one thread); then the
+and message sizes, no algorithm), in the composed layout and, when a containers configuration
+ran, in the containers' grouping (the same processes, so the same cross-process hops), each
+graph configuration's step time over its floor's and the fastest a step with the recorder can
+be: composed, the floor's with the recorder plus the reference's step (the messages and the
+computation, one after the other on one thread); containers, the containers' floor with the
+recorder plus half the reference's step (its computation shared perfectly by the two
+processes, which no grouping does: the plant's part of it is on one); then the
 real-time mode (--realtime) of both graph modes at 1 kHz and 500 Hz: the share of commands that
 missed their period, how often the plant itself was late, the answer time per step and the
 machine's load average when the run began (the others' load counts in real time), beside
@@ -54,12 +58,13 @@ from hhel_analysis.timing import time_analysis
 from hhel_bringup.floor import measure_floor, measure_realtime_floor
 from hhel_bringup.foxglove_client import foxglove_overhead
 from hhel_bringup.graph import GraphOptions, configure
-from hhel_bringup.hops import count_hops
+from hhel_bringup.hops import count_hops, process_of
 from hhel_bringup.isolation import apply_isolation, reserve_domain_id
 from hhel_msgs_py import contract
 from hhel_spec.batch import measure_batch
 from hhel_spec.documents import resolve_document, scenario_path
-from hhel_spec.scenario import load_scenario
+from hhel_spec.registry import Wiring
+from hhel_spec.scenario import Scenario, load_scenario
 
 CONFIGURATIONS = {
     "reference": ("reference", False),
@@ -168,10 +173,11 @@ def in_own_domain(measure: Callable[..., Any], *args: Any) -> Any:
         reservation.release()
 
 
-def measure_floor_run(axles: int, control_rate: float, steps: int, record: bool) -> dict:
-    """The floor in this process (its own domain, localhost only), with or without the recording
-    subscriber: per-step figures."""
-    result = in_own_domain(measure_floor, axles, control_rate, steps, record)
+def measure_floor_run(axles: int, control_rate: float, steps: int, record: bool,
+                      groups: list[set[str]] | None = None) -> dict:
+    """The floor (its own domain, localhost only), with or without the recording subscriber, in
+    this process or grouped into processes by `groups` (floor.measure_floor): per-step figures."""
+    result = in_own_domain(measure_floor, axles, control_rate, steps, record, groups)
     stats = contract.step_statistics(result.step_seconds.tolist())
     return {"steps": stats["steps"], "wall_s": result.wall, "steps_per_s": stats["steps"] / result.wall,
             "step_p50_ms": stats["p50"] * 1e3, "step_p99_ms": stats["p99"] * 1e3, "step_mean_ms": stats["mean"] * 1e3}
@@ -277,17 +283,23 @@ def main(argv: list[str] | None = None) -> int:
         if recorded:
             results["analysis"] = {"run": recorded[0], **dataclasses.asdict(time_analysis(work / recorded[0] / "bag"))}
         steps = round(duration * scenario.control_rate)
+        layouts = ["composed"] + (["containers"] if any(CONFIGURATIONS[n][0] == "containers"
+                                                        for n in args.configurations) else [])
         results["floor"] = {
-            name: measure_floor_run(scenario.locomotive.axle_count, scenario.control_rate, steps, record)
-            for name, record in (("without recorder", False), ("with recorder", True))
+            floor_name(layout, record): measure_floor_run(
+                scenario.locomotive.axle_count, scenario.control_rate, steps, record,
+                grouping(graph_scenario, wiring, layout, record))
+            for layout in layouts for record in (False, True)
         }
-        for name, floor in (("composed", "without recorder"), ("composed+recorder", "with recorder")):
-            if name in results["runs"]:
-                results[f"{name}_over_floor"] = (results["runs"][name]["step_mean_ms"]
-                                                 / results["floor"][floor]["step_mean_ms"])
+        for name, run in results["runs"].items():
+            floor = results["floor"].get(floor_name(run["mode"], run["recorded"]))
+            if floor is not None:
+                results[f"{name}_over_floor"] = run["step_mean_ms"] / floor["step_mean_ms"]
         if "reference" in results["runs"]:
-            results["composed+recorder_bound"] = lower_bound(results["runs"]["reference"],
-                                                             results["floor"]["with recorder"], scenario.control_rate)
+            for layout in layouts:
+                results[f"{layout}+recorder_bound"] = lower_bound(
+                    results["runs"]["reference"], results["floor"][floor_name(layout, True)], scenario.control_rate,
+                    shared_by=1 if layout == "composed" else 2)
         results["realtime"] = {}
         for mode in args.realtime_modes:
             for rate in args.realtime_rates:
@@ -317,13 +329,16 @@ def main(argv: list[str] | None = None) -> int:
         print(table(hopping, HOP_COLUMNS, args.markdown))
     print("floor (no algorithm; same process layout, hops and messages; the recorder only receives):")
     print(table(results["floor"], RUN_COLUMNS[4:], args.markdown))
-    for name, floor in (("composed", "without recorder"), ("composed+recorder", "with recorder")):
+    for name, run in results["runs"].items():
         if f"{name}_over_floor" in results:
-            print(f"{name}: mean step time / floor {floor} = {results[f'{name}_over_floor']:.2f}")
-    if "composed+recorder_bound" in results:
-        bound = results["composed+recorder_bound"]
-        print(f"composed+recorder at best (the floor with recorder + the reference's step): "
-              f"{bound['step_mean_ms']:.3f} ms per step, {bound['real_time_factor']:.3f}x real time")
+            print(f"{name}: mean step time / floor {floor_name(run['mode'], run['recorded'])} = "
+                  f"{results[f'{name}_over_floor']:.2f}")
+    for layout, how in (("composed", "the floor with recorder + the reference's step"),
+                        ("containers", "the containers' floor with recorder + half the reference's step")):
+        if f"{layout}+recorder_bound" in results:
+            bound = results[f"{layout}+recorder_bound"]
+            print(f"{layout}+recorder at best ({how}): {bound['step_mean_ms']:.3f} ms per step, "
+                  f"{bound['real_time_factor']:.3f}x real time")
     if "analysis" in results:
         timing = results["analysis"]
         print(f"analysis of the {timing['run']} run's bag ({timing['messages']} messages): "
@@ -351,11 +366,27 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def lower_bound(reference: dict, floor: dict, control_rate: float) -> dict:
-    """The fastest a composed + recorder step can be: the floor's with the recorder (the graph's
-    messages, nothing computed) plus the reference's (the same computation, no ROS), both on the
-    one executor thread; step time [ms] and the real-time factor it allows."""
-    step_mean_ms = floor["step_mean_ms"] + reference["step_mean_ms"]
+def floor_name(layout: str, record: bool) -> str:
+    """The floor's row of a process layout (composed, containers) with or without the recorder."""
+    recorder = "with recorder" if record else "without recorder"
+    return recorder if layout == "composed" else f"{layout} {recorder}"
+
+
+def grouping(scenario: Scenario, wiring: Wiring, layout: str, record: bool) -> list[set[str]] | None:
+    """The node FQNs of each process of `layout` (the plant's first), as the graph groups them
+    (hhel_bringup.hops.process_of); None for one process."""
+    if layout == "composed":
+        return None
+    where = process_of(scenario, wiring, GraphOptions(mode=layout, record=record))
+    return [{node for node, index in where.items() if index == process} for process in sorted(set(where.values()))]
+
+
+def lower_bound(reference: dict, floor: dict, control_rate: float, shared_by: int = 1) -> dict:
+    """The fastest a step with the recorder can be: the floor's with the recorder (the graph's
+    messages, nothing computed) plus the reference's step (the same computation, no ROS) shared
+    by `shared_by` processes (1: one after the other on the one executor thread); step time [ms]
+    and the real-time factor it allows."""
+    step_mean_ms = floor["step_mean_ms"] + reference["step_mean_ms"] / shared_by
     return {"step_mean_ms": step_mean_ms, "real_time_factor": 1e3 / (control_rate * step_mean_ms)}
 
 

@@ -10,6 +10,15 @@ the graph's own (hhel_msgs_py.cdr), with the step's stamp written into them, pub
 HhelNode.publish does (rclpy's publisher handle); nothing is
 computed, so the time per step is what ROS 2 in Python costs, the floor under the graph.
 
+Containers (`measure_floor(..., groups=...)`): the same nodes grouped into processes as the
+containers mode groups the graph's (the benchmark takes the groups from
+hhel_bringup.hops.process_of): the first group (the plant's) in this process, every other one a
+`python -m hhel_bringup.floor` process of its own (started by measure_floor, in the caller's
+isolated environment) that spins its nodes until SIGINT or SIGTERM, so the floor has the
+graph's cross-process hops too. A floor process that exits ends the run with an error.
+
+    python -m hhel_bringup.floor DOMAIN_ID AXLES CONTROL_RATE record|no-record FQN...
+
 Real time (`RealtimeFloorGraph`, `measure_realtime_floor`): the same graph with the plant on a
 wall-clock timer at the control rate on its own executor thread, as the plant's real-time mode
 runs (hhel_plant.node, hhel_bringup.graph.PlantThread): every tick counts the axles whose command
@@ -23,8 +32,10 @@ real-time mode's figures with nothing computed: what the real-time path can do a
 from __future__ import annotations
 
 import struct
+import subprocess
 import sys
 import time
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,7 +49,7 @@ from hhel_bringup.graph import PlantThread
 from hhel_msgs_py import contract
 from hhel_msgs_py.cdr import CDR_MESSAGES
 from hhel_msgs_py.echo import message_class
-from hhel_msgs_py.node import REALTIME_STEP_QOS, STEP_QOS
+from hhel_msgs_py.node import REALTIME_STEP_QOS, STEP_QOS, catch_stop_signals
 from hhel_spec.registry import registry
 
 _STAMP = struct.Struct("<iI")
@@ -64,11 +75,12 @@ class FloorGraph:
     reader_qos = STEP_QOS
     """QoS of the plant's and the axle nodes' subscriptions (the recorder's is STEP_QOS)."""
 
-    def __init__(self, context: rclpy.Context, axles: int, control_rate: float, record: bool) -> None:
+    def __init__(self, context: rclpy.Context, axles: int, control_rate: float, record: bool,
+                 here: Collection[str] | None = None) -> None:
+        """The floor's nodes whose FQNs are in `here` (None: every one) in `context`."""
         self.rate = control_rate
         self.axles = axles
-        self.plant = Node("plant", context=context)
-        self.nodes = [self.plant]
+        self.here = here
         self.templates = {
             contract.CLOCK: CDR_MESSAGES.clock(0, control_rate),
             contract.VELOCITY: CDR_MESSAGES.velocity(0, control_rate, 1.0),
@@ -81,17 +93,24 @@ class FloorGraph:
             self.templates[contract.axle_topic(axle, contract.TRUTH)] = CDR_MESSAGES.truth(
                 axle, 0, control_rate, TRUTH_SAMPLE, "dry")
         self.record = record
-        self.publishers = {topic: self.publisher(self.plant, topic) for topic in self.templates}
-        self.every_publisher = dict(self.publishers)
+        self.nodes: list[Node] = []
+        self.publishers = {}
+        self.every_publisher = {}
+        if self.hosts(contract.PLANT):
+            self.plant = Node(contract.PLANT.lstrip("/"), context=context)
+            self.nodes.append(self.plant)
+            self.publishers = {topic: self.publisher(self.plant, topic) for topic in self.templates}
+            self.every_publisher = dict(self.publishers)
+            for axle in range(1, axles + 1):
+                self.plant.create_subscription(
+                    message_class(contract.message_type(contract.TORQUE_CMD)),
+                    contract.axle_topic(axle, contract.TORQUE_CMD),
+                    lambda data, a=axle: self.on_command(a, data), self.reader_qos, raw=True)
         self.commands: set[int] = set()
         for axle in range(1, axles + 1):
-            self.plant.create_subscription(
-                message_class(contract.message_type(contract.TORQUE_CMD)),
-                contract.axle_topic(axle, contract.TORQUE_CMD),
-                lambda data, a=axle: self.on_command(a, data), self.reader_qos, raw=True)
             self.add_axle(context, axle)
-        if record:
-            recorder = Node("recorder", context=context)
+        if record and self.hosts(contract.RECORDER):
+            recorder = Node(contract.RECORDER.lstrip("/"), context=context)
             for topic in self.topics():
                 recorder.create_subscription(message_class(contract.message_type(topic)), topic, lambda data: None,
                                              STEP_QOS, raw=True)
@@ -99,6 +118,10 @@ class FloorGraph:
         self.step = 0
         self.started = 0.0
         self.step_seconds: list[float] = []
+
+    def hosts(self, fqn: str) -> bool:
+        """The node `fqn` runs in this process."""
+        return self.here is None or fqn in self.here
 
     def topics(self) -> list[str]:
         """Every per-step topic of the floor."""
@@ -115,12 +138,13 @@ class FloorGraph:
         rate = self.rate
         vector = CDR_MESSAGES.vector(0, rate, 0.3, 1000.0)
         command = CDR_MESSAGES.torque_command(axle, 0, rate, 1000.0)
-        observer, seeker, controller = (Node(name, namespace=contract.axle_namespace(axle), context=context)
-                                        for name in ("observer", "seeker", "controller"))
-        self.nodes += [observer, seeker, controller]
-        mu_hat, creep_ref, torque_cmd = (self.publisher(n, t) for n, t in (
-            (observer, contract.MU_HAT), (seeker, contract.CREEP_REF), (controller, contract.TORQUE_CMD)))
-        for publisher in (mu_hat, creep_ref, torque_cmd):
+        namespace = contract.axle_namespace(axle)
+        roles = [name for name in ("observer", "seeker", "controller") if self.hosts(f"{namespace}/{name}")]
+        nodes = {name: Node(name, namespace=namespace, context=context) for name in roles}
+        self.nodes += nodes.values()
+        outputs = {"observer": contract.MU_HAT, "seeker": contract.CREEP_REF, "controller": contract.TORQUE_CMD}
+        publishers = {name: self.publisher(node, outputs[name]) for name, node in nodes.items()}
+        for publisher in publishers.values():
             self.every_publisher[publisher.topic_name] = publisher
         inputs = (contract.MOTOR_STATE, contract.VELOCITY, contract.ACCELERATION, contract.MU_HAT, contract.CREEP_REF)
         pending: dict[int, int] = {}
@@ -132,19 +156,22 @@ class FloorGraph:
                 del pending[step]
                 for stale in [s for s in pending if s < step]:
                     del pending[stale]  # real time: an input of it was skipped, it never completes
-                torque_cmd.handle.publish_raw(restamped(command, step, rate))
+                publishers["controller"].handle.publish_raw(restamped(command, step, rate))
 
         def forward(publisher, template):
             return lambda data: publisher.handle.publish_raw(template[:4] + data[4:12] + template[12:])
 
-        def subscribe(node: Node, topic: str, callback) -> None:
-            node.create_subscription(message_class(contract.message_type(topic)), topic, callback, self.reader_qos,
-                                     raw=True)
+        def subscribe(name: str, topic: str, callback) -> None:
+            nodes[name].create_subscription(message_class(contract.message_type(topic)), topic, callback,
+                                            self.reader_qos, raw=True)
 
-        subscribe(observer, contract.MOTOR_STATE, forward(mu_hat, vector))
-        subscribe(seeker, contract.MU_HAT, forward(creep_ref, vector))
-        for topic in inputs:
-            subscribe(controller, topic, join)
+        if "observer" in nodes:
+            subscribe("observer", contract.MOTOR_STATE, forward(publishers["observer"], vector))
+        if "seeker" in nodes:
+            subscribe("seeker", contract.MU_HAT, forward(publishers["seeker"], vector))
+        if "controller" in nodes:
+            for topic in inputs:
+                subscribe("controller", topic, join)
 
     def publish_step(self) -> None:
         """Every plant message of the current step."""
@@ -165,28 +192,35 @@ class FloorGraph:
                 self.publish_step()
 
     def matched(self) -> bool:
-        """Every publisher has the subscribers the graph's topology gives it."""
+        """Every topic has its publisher and the subscribers the graph's topology gives it in the
+        ROS graph, and every publisher here has matched them."""
         edges = contract.topology(registry().wiring("smes-ablf"), tuple(range(1, self.axles + 1)), self.record)
-        return all(self.every_publisher[e.topic].get_subscription_count() >= len(e.subscribers)
-                   for e in edges if e.topic in self.every_publisher)
+        node, topics = self.nodes[0], set(self.topics())
+        return all(node.count_publishers(e.topic) >= 1 and node.count_subscribers(e.topic) >= len(e.subscribers)
+                   and (e.topic not in self.every_publisher
+                        or self.every_publisher[e.topic].get_subscription_count() >= len(e.subscribers))
+                   for e in edges if e.topic in topics)
 
-    def wait_for_discovery(self, executor: EventsExecutor) -> None:
-        """Spin `executor` until every publisher has its readers (at most 60 s), and 2 s more."""
+    def wait_for_discovery(self, executor: EventsExecutor, alive: Callable[[], bool] = lambda: True) -> None:
+        """Spin `executor` until every publisher has its readers (at most 60 s, while `alive()`),
+        and 2 s more."""
         deadline = time.monotonic() + 60.0
-        while not self.matched() and time.monotonic() < deadline:
+        while not self.matched() and time.monotonic() < deadline and alive():
             executor.spin_once(timeout_sec=0.05)
         time.sleep(1.0)  # let every endpoint finish discovery
         for _ in range(20):
             executor.spin_once(timeout_sec=0.05)
 
-    def run(self, executor: EventsExecutor, steps: int, timeout: float = 600.0) -> FloorResult:
-        """Drive `steps` lock-steps; the wall time and the per-step times."""
+    def run(self, executor: EventsExecutor, steps: int, timeout: float = 600.0,
+            alive: Callable[[], bool] = lambda: True) -> FloorResult:
+        """Drive `steps` lock-steps (for at most `timeout` [s], while `alive()`: the floor's other
+        processes run); the wall time and the per-step times."""
         self.steps = steps
-        self.wait_for_discovery(executor)
+        self.wait_for_discovery(executor, alive)
         started = time.perf_counter()
         self.publish_step()
         end = time.monotonic() + timeout
-        while self.step < steps and time.monotonic() < end:
+        while self.step < steps and time.monotonic() < end and alive():
             executor.spin_once(timeout_sec=0.5)
         return FloorResult(time.perf_counter() - started, np.array(self.step_seconds))
 
@@ -274,19 +308,32 @@ def floor_context(domain_id: int) -> rclpy.Context:
     return context
 
 
-def measure_floor(domain_id: int, axles: int, control_rate: float, steps: int, record: bool) -> FloorResult:
-    """Run the floor graph for `steps` lock-steps in ROS domain `domain_id` (isolation applied by the caller)."""
+def measure_floor(domain_id: int, axles: int, control_rate: float, steps: int, record: bool,
+                  groups: list[Collection[str]] | None = None) -> FloorResult:
+    """Run the floor graph for `steps` lock-steps in ROS domain `domain_id` (isolation applied by
+    the caller): in this process, or grouped into processes by `groups` (node FQNs per process;
+    the plant's first, here)."""
+    others = [(sorted(group), subprocess.Popen([sys.executable, "-m", "hhel_bringup.floor", str(domain_id), str(axles),
+                                                repr(control_rate), "record" if record else "no-record", *group]))
+              for group in (groups or [])[1:]]
     context = floor_context(domain_id)
     executor = EventsExecutor(context=context)
-    graph = FloorGraph(context, axles, control_rate, record)
+    graph = FloorGraph(context, axles, control_rate, record, groups[0] if groups else None)
     try:
         for node in graph.nodes:
             executor.add_node(node)
-        return graph.run(executor, steps)
+        result = graph.run(executor, steps, alive=lambda: all(process.poll() is None for _, process in others))
+        exited = [", ".join(group) for group, process in others if process.poll() is not None]
+        if exited:
+            raise RuntimeError(f"the floor's process of {'; '.join(exited)} exited during the run")
+        return result
     finally:
         for node in graph.nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+        for _, process in others:
+            process.terminate()
+            process.wait(timeout=30)
 
 
 def measure_realtime_floor(domain_id: int, axles: int, control_rate: float, steps: int,
@@ -306,3 +353,27 @@ def measure_realtime_floor(domain_id: int, axles: int, control_rate: float, step
             node.destroy_node()
         rclpy.try_shutdown(context=context)
         sys.setswitchinterval(switch_interval)
+
+
+def serve(argv: list[str]) -> int:
+    """A floor process of the containers' grouping: its nodes (`argv`: DOMAIN_ID AXLES
+    CONTROL_RATE record|no-record FQN...) spun until SIGINT or SIGTERM; the exit code."""
+    domain_id, axles, control_rate, record, *here = argv
+    stop = catch_stop_signals()
+    context = floor_context(int(domain_id))
+    executor = EventsExecutor(context=context)
+    graph = FloorGraph(context, int(axles), float(control_rate), record == "record", set(here))
+    try:
+        for node in graph.nodes:
+            executor.add_node(node)
+        while not stop:
+            executor.spin_once(timeout_sec=0.1)
+        return 0
+    finally:
+        for node in graph.nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+if __name__ == "__main__":
+    sys.exit(serve(sys.argv[1:]))

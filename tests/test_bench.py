@@ -42,11 +42,16 @@ def test_benchmark_runs_and_writes_every_figure(tmp_path):
     for name, run in figures["runs"].items():
         assert RUN_FIELDS <= run.keys(), name
         assert run["simulated_s"] > 0 and run["cpu_s"] > 0 and run["peak_rss_mb"] > 10, name
-    for floor in ("without recorder", "with recorder"):
-        assert {"steps", "steps_per_s", "step_p50_ms", "step_p99_ms", "step_mean_ms"} <= figures["floor"][floor].keys()
-    assert figures["composed+recorder_over_floor"] > 0
-    bound = figures["composed+recorder_bound"]
-    assert bound["step_mean_ms"] > figures["floor"]["with recorder"]["step_mean_ms"] and "at best" in result.stdout
+    assert set(figures["floor"]) == {"without recorder", "with recorder", "containers without recorder",
+                                     "containers with recorder"}  # the containers' grouping: a floor of its own
+    for floor in figures["floor"].values():
+        assert {"steps", "steps_per_s", "step_p50_ms", "step_p99_ms", "step_mean_ms"} <= floor.keys()
+        assert floor["steps"] == 50
+    assert figures["composed+recorder_over_floor"] > 0 and figures["containers+recorder_over_floor"] > 0
+    for layout, floor in (("composed", "with recorder"), ("containers", "containers with recorder")):
+        bound = figures[f"{layout}+recorder_bound"]
+        assert bound["step_mean_ms"] > figures["floor"][floor]["step_mean_ms"], layout
+        assert f"{layout}+recorder at best" in result.stdout
     analysis = figures["analysis"]
     assert analysis["run"] == "composed+recorder" and analysis["messages"] > 0
     assert {"read", "record", "metrics", "cpu"} <= analysis.keys() and "analysis of the" in result.stdout
