@@ -22,7 +22,7 @@ header (stamp_of_step / step_of_stamp), so the lock-step and the bags are exact.
 | /hhel/scenario | std_msgs/msg/String | the run's scenario YAML (transient local) | plant |
 | /hhel/status | std_msgs/msg/String | YAML {state: waiting / running / finished / error, step, message, faults (only if any): [{axle, step, reason, resumed_step}; a lost sander's {sander, step, reason, resumed_step}], cause (of an error: CAUSES)} (transient local) | plant |
 | /hhel/faults | std_msgs/msg/String | YAML {node, event: exited / respawned / write-failed, code, reason}: a supervised node process died or was restarted; the recorder cannot write the bag (code: errno) (transient local) | orchestrator; recorder (write-failed) |
-| /hhel/timing | std_msgs/msg/String | YAML step_seconds {p50, p99, max, mean} of the plant's lock-step, the refused commands per axle, with sanders sand_commands {rejected_commands, ignored_commands, late_commands}, once at the end (transient local) | plant |
+| /hhel/timing | std_msgs/msg/String | YAML step_seconds {p50, p99, max, mean} of the plant's lock-step, lockstep_wall (s from step 0 to the end), the refused commands per axle, with sanders sand_commands {rejected_commands, ignored_commands, late_commands}, once at the end (transient local) | plant |
 | /hhel/published | std_msgs/msg/String | YAML {node, topics: {topic: messages published}}, once at shutdown (transient local) | every node |
 
 /axleN/truth is for analysis and recording only: no controller or observer subscribes to it.

@@ -197,6 +197,8 @@ class PlantNode(SteppingNode):
         long run's memory stays flat)."""
         self.timed_steps = 0
         self.step_started = 0.0
+        self.began: float | None = None
+        """perf_counter() [s] at step 0 (None before it)."""
         self.held = np.zeros(count)
         self.overruns = 0
         self.ticks = 0
@@ -260,6 +262,7 @@ class PlantNode(SteppingNode):
     def begin(self) -> None:
         """Step 0: publish it (in a consist: take the train's state of step 0, or wait for it)."""
         self.last_progress = time.monotonic()
+        self.began = time.perf_counter()
         if self.realtime:
             self.create_timer(1.0 / self.rate, self.tick, clock=self.steady)
         self.last_command = dict.fromkeys(self.controlled, time.monotonic())
@@ -604,12 +607,16 @@ class PlantNode(SteppingNode):
 
     def report_timing(self) -> None:
         """Latched /hhel/timing: wall time per step, from publishing step k to its last command;
-        the refused commands and fail-safe periods per axle; in real-time mode also the late
-        commands per axle, the deadline-miss rate and plant overruns."""
+        the wall time [s] from step 0 to now (`lockstep_wall`: over the steps taken, the plant's
+        integration after each step's last command included); the refused commands and
+        fail-safe periods per axle; in real-time mode also the late commands per axle, the
+        deadline-miss rate and plant overruns."""
         counts = self.health.counts
         extra: dict = {"sim_steps": self.step_index, "commands": {
             name: [int(counts[name][a - 1]) for a in self.controlled]
             for name in ("rejected_commands", "ignored_commands", "fail_safe_periods")}}
+        if self.began is not None:
+            extra["lockstep_wall"] = time.perf_counter() - self.began
         if self.sander is not None:
             extra["sand_commands"] = dict(self.sand_commands)
         if self.realtime:
