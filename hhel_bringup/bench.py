@@ -6,16 +6,18 @@ Runs the scenario (default: the paper's, 15 s, 8 axles, 1 kHz) once per configur
 its own `python -m hhel_bringup --no-analysis` process, and prints per configuration: wall
 time of the whole command, real-time factor (simulated s / wall s), CPU seconds (every process
 of the run), peak RSS (all its processes together, sampled every 50 ms), steps per second of the
-lock-step and wall time per step p50 / p99. Configurations: reference, composed, processes and
+lock-step and its mean cycle (the plant's lockstep_wall over its steps: from publishing step k
+to publishing k + 1, the plant's integration included) and wall time per step p50 / p99 (from
+publishing step k to its last command). Configurations: reference, composed, processes and
 containers (the default grouping, hhel_bringup.graph), each with and without the recorder. Per
 graph configuration the cross-process hops of a step (hhel_bringup.hops: deliveries to readers in
 another process, sends to other processes, hops one after the other on the lock-step's path) and
-the step time it costs beyond composed's per delivery (its mean step minus composed's, with the
+the time it costs beyond composed's per delivery (its mean cycle minus composed's, with the
 same recording, over its deliveries: a net figure, in which a second core's work counts against
 it). Then the floor (hhel_bringup.floor: the same topics, hops
 and message sizes, no algorithm), in the composed layout and, when a containers configuration
 ran, in the containers' grouping (the same processes, so the same cross-process hops), each
-graph configuration's step time over its floor's and the fastest a step with the recorder can
+graph configuration's mean cycle over its floor's and the fastest a cycle with the recorder can
 be: composed, the floor's with the recorder plus the reference's step (the messages and the
 computation, one after the other on one thread); containers, the containers' floor with the
 recorder plus half the reference's step (its computation shared perfectly by the two
@@ -139,13 +141,14 @@ def measure_run(scenario: Path, mode: str, recorded: bool, out: Path, realtime: 
         raise RuntimeError(f"{mode} run failed ({process.returncode}): {process.stderr.read()[-2000:]}")
     run = json.loads((out / "run.json").read_text())
     steps = run["step_seconds"]
-    loop = steps["mean"] * steps["steps"]
+    loop = run.get("lockstep_wall", steps["mean"] * steps["steps"])  # the reference: its steps' sum
     return {
         "mode": mode, "recorded": recorded, "load_1min": load, "wall_s": wall, "simulated_s": run["simulated_time"],
         "real_time_factor": run["simulated_time"] / wall,
         "cpu_s": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
         "peak_rss_mb": peak / 2**20,
         "loop_s": loop, "steps_per_s": steps["steps"] / loop if loop > 0 else 0.0,
+        "cycle_mean_ms": loop / steps["steps"] * 1e3 if steps["steps"] else 0.0,
         "step_p50_ms": steps["p50"] * 1e3, "step_p99_ms": steps["p99"] * 1e3, "step_mean_ms": steps["mean"] * 1e3,
         "step_max_ms": steps["max"] * 1e3,
         **{key: run[key] for key in ("deadline_miss_rate", "late_commands", "plant_overruns") if key in run},
@@ -153,13 +156,13 @@ def measure_run(scenario: Path, mode: str, recorded: bool, out: Path, realtime: 
 
 
 def hop_costs(runs: dict[str, dict]) -> dict[str, float]:
-    """Per graph configuration with cross-process deliveries: its mean step time beyond the
+    """Per graph configuration with cross-process deliveries: its mean lock-step cycle beyond the
     composed one's with the same recording, per delivery of a step [us] (when composed ran)."""
     costs = {}
     for name, run in runs.items():
         composed = runs.get("composed+recorder" if run["recorded"] else "composed")
         if composed is not None and run.get("hops", {}).get("deliveries"):
-            costs[name] = (run["step_mean_ms"] - composed["step_mean_ms"]) * 1e3 / run["hops"]["deliveries"]
+            costs[name] = (run["cycle_mean_ms"] - composed["cycle_mean_ms"]) * 1e3 / run["hops"]["deliveries"]
     return costs
 
 
@@ -180,6 +183,7 @@ def measure_floor_run(axles: int, control_rate: float, steps: int, record: bool,
     result = in_own_domain(measure_floor, axles, control_rate, steps, record, groups)
     stats = contract.step_statistics(result.step_seconds.tolist())
     return {"steps": stats["steps"], "wall_s": result.wall, "steps_per_s": stats["steps"] / result.wall,
+            "cycle_mean_ms": result.wall / max(1, stats["steps"]) * 1e3,
             "step_p50_ms": stats["p50"] * 1e3, "step_p99_ms": stats["p99"] * 1e3, "step_mean_ms": stats["mean"] * 1e3}
 
 
@@ -210,7 +214,8 @@ def table(rows: dict[str, dict], columns: tuple[tuple[str, str, str], ...], mark
 
 RUN_COLUMNS = (("wall_s", "wall [s]", ".1f"), ("real_time_factor", "RTF", ".3f"), ("cpu_s", "CPU [s]", ".1f"),
                ("peak_rss_mb", "peak RSS [MB]", ".0f"), ("steps_per_s", "steps/s", ".0f"),
-               ("step_p50_ms", "step p50 [ms]", ".3f"), ("step_p99_ms", "step p99 [ms]", ".3f"))
+               ("cycle_mean_ms", "cycle [ms]", ".3f"), ("step_p50_ms", "step p50 [ms]", ".3f"),
+               ("step_p99_ms", "step p99 [ms]", ".3f"))
 REALTIME_COLUMNS = (("deadline_miss_rate", "commands late", ".2%"), ("plant_overruns", "plant late [periods]", "d"),
                     ("step_p50_ms", "answer p50 [ms]", ".3f"), ("step_p99_ms", "answer p99 [ms]", ".3f"),
                     ("step_max_ms", "answer max [ms]", ".3f"), ("load_1min", "load (1 min)", ".1f"))
@@ -294,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
         for name, run in results["runs"].items():
             floor = results["floor"].get(floor_name(run["mode"], run["recorded"]))
             if floor is not None:
-                results[f"{name}_over_floor"] = run["step_mean_ms"] / floor["step_mean_ms"]
+                results[f"{name}_over_floor"] = run["cycle_mean_ms"] / floor["cycle_mean_ms"]
         if "reference" in results["runs"]:
             for layout in layouts:
                 results[f"{layout}+recorder_bound"] = lower_bound(
@@ -331,13 +336,13 @@ def main(argv: list[str] | None = None) -> int:
     print(table(results["floor"], RUN_COLUMNS[4:], args.markdown))
     for name, run in results["runs"].items():
         if f"{name}_over_floor" in results:
-            print(f"{name}: mean step time / floor {floor_name(run['mode'], run['recorded'])} = "
+            print(f"{name}: mean cycle / floor {floor_name(run['mode'], run['recorded'])}'s = "
                   f"{results[f'{name}_over_floor']:.2f}")
     for layout, how in (("composed", "the floor with recorder + the reference's step"),
                         ("containers", "the containers' floor with recorder + half the reference's step")):
         if f"{layout}+recorder_bound" in results:
             bound = results[f"{layout}+recorder_bound"]
-            print(f"{layout}+recorder at best ({how}): {bound['step_mean_ms']:.3f} ms per step, "
+            print(f"{layout}+recorder at best ({how}): {bound['cycle_mean_ms']:.3f} ms per step, "
                   f"{bound['real_time_factor']:.3f}x real time")
     if "analysis" in results:
         timing = results["analysis"]
@@ -382,12 +387,12 @@ def grouping(scenario: Scenario, wiring: Wiring, layout: str, record: bool) -> l
 
 
 def lower_bound(reference: dict, floor: dict, control_rate: float, shared_by: int = 1) -> dict:
-    """The fastest a step with the recorder can be: the floor's with the recorder (the graph's
-    messages, nothing computed) plus the reference's step (the same computation, no ROS) shared
-    by `shared_by` processes (1: one after the other on the one executor thread); step time [ms]
-    and the real-time factor it allows."""
-    step_mean_ms = floor["step_mean_ms"] + reference["step_mean_ms"] / shared_by
-    return {"step_mean_ms": step_mean_ms, "real_time_factor": 1e3 / (control_rate * step_mean_ms)}
+    """The fastest a lock-step cycle with the recorder can be: the floor's with the recorder (the
+    graph's messages, nothing computed) plus the reference's step (the same computation, no ROS)
+    shared by `shared_by` processes (1: one after the other on the one executor thread); the
+    cycle [ms] and the real-time factor it allows."""
+    cycle_mean_ms = floor["cycle_mean_ms"] + reference["cycle_mean_ms"] / shared_by
+    return {"cycle_mean_ms": cycle_mean_ms, "real_time_factor": 1e3 / (control_rate * cycle_mean_ms)}
 
 
 def scaling(base: Path, work: Path, duration: float, axle_counts: list[int], rates: list[float]) -> dict[str, dict]:

@@ -16,7 +16,7 @@ from hhel_msgs_py import contract
 from hhel_plant.health import COUNTERS
 
 RUN_FIELDS = {"mode", "recorded", "wall_s", "simulated_s", "real_time_factor", "cpu_s", "peak_rss_mb", "steps_per_s",
-              "step_p50_ms", "step_p99_ms", "step_mean_ms"}
+              "cycle_mean_ms", "step_p50_ms", "step_p99_ms", "step_mean_ms"}
 
 
 @pytest.mark.wall_clock
@@ -42,15 +42,17 @@ def test_benchmark_runs_and_writes_every_figure(tmp_path):
     for name, run in figures["runs"].items():
         assert RUN_FIELDS <= run.keys(), name
         assert run["simulated_s"] > 0 and run["cpu_s"] > 0 and run["peak_rss_mb"] > 10, name
+        if run["mode"] != "reference":  # a cycle is a step (publishing to the last command) and the integration
+            assert run["cycle_mean_ms"] > run["step_mean_ms"], name
     assert set(figures["floor"]) == {"without recorder", "with recorder", "containers without recorder",
                                      "containers with recorder"}  # the containers' grouping: a floor of its own
     for floor in figures["floor"].values():
-        assert {"steps", "steps_per_s", "step_p50_ms", "step_p99_ms", "step_mean_ms"} <= floor.keys()
+        assert {"steps", "steps_per_s", "cycle_mean_ms", "step_p50_ms", "step_p99_ms", "step_mean_ms"} <= floor.keys()
         assert floor["steps"] == 50
     assert figures["composed+recorder_over_floor"] > 0 and figures["containers+recorder_over_floor"] > 0
     for layout, floor in (("composed", "with recorder"), ("containers", "containers with recorder")):
         bound = figures[f"{layout}+recorder_bound"]
-        assert bound["step_mean_ms"] > figures["floor"][floor]["step_mean_ms"], layout
+        assert bound["cycle_mean_ms"] > figures["floor"][floor]["cycle_mean_ms"], layout
         assert f"{layout}+recorder at best" in result.stdout
     analysis = figures["analysis"]
     assert analysis["run"] == "composed+recorder" and analysis["messages"] > 0
