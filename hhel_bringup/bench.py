@@ -330,7 +330,7 @@ def main(argv: list[str] | None = None) -> int:
                for name, run in results["runs"].items() if "hops" in run}
     if hopping:
         print("cross-process hops per step (deliveries to readers in another process, sends, hops on the "
-              "lock-step's path) and the mean step time beyond composed's per delivery:")
+              "lock-step's path) and the mean cycle beyond composed's per delivery:")
         print(table(hopping, HOP_COLUMNS, args.markdown))
     print("floor (no algorithm; same process layout, hops and messages; the recorder only receives):")
     print(table(results["floor"], RUN_COLUMNS[4:], args.markdown))
