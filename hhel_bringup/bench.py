@@ -22,7 +22,7 @@ be: composed, the floor's with the recorder plus the reference's step (the messa
 computation, one after the other on one thread); containers, the containers' floor with the
 recorder plus half the reference's step (its computation shared perfectly by the two
 processes, which no grouping does: the plant's part of it is on one); then the
-real-time mode (--realtime) of both graph modes at 1 kHz and 500 Hz: the share of commands that
+real-time mode (--realtime) of the three graph modes at 1 kHz and 500 Hz: the share of commands that
 missed their period, how often the plant itself was late, the answer time per step and the
 machine's load average when the run began (the others' load counts in real time), beside
 the real-time floor (the floor's graph with its plant on the wall clock, with and without the
@@ -235,9 +235,9 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     parser.add_argument("--configurations", nargs="*", choices=CONFIGURATIONS, default=list(CONFIGURATIONS),
                         help="configurations of the lock-step runs (default: all; none: only the other parts)")
-    parser.add_argument("--realtime-modes", nargs="*", choices=("composed", "processes"),
-                        default=["composed", "processes"],
-                        help="graph modes run in real time, with the recorder (default: both)")
+    parser.add_argument("--realtime-modes", nargs="*", choices=("composed", "processes", "containers"),
+                        default=["composed", "processes", "containers"],
+                        help="graph modes run in real time, with the recorder (default: all three)")
     parser.add_argument("--realtime-rates", nargs="*", type=float, default=[1000.0, 500.0],
                         help="control rates of the real-time runs [Hz] (default: 1000 500)")
     parser.add_argument("--scaling", action="store_true", help="also cost vs axles and vs control rate")

@@ -27,7 +27,7 @@ def test_benchmark_runs_and_writes_every_figure(tmp_path):
     scenario = shortened_scenario("paper", tmp_path / "two.yaml", 0.05, {"axle_count": 2})
     command = [sys.executable, "-m", "hhel_bringup.bench", "--scenario", str(scenario), "--json", str(out),
                "--configurations", "reference", "composed+recorder", "processes", "containers+recorder",
-               "--realtime-modes", "composed", "--realtime-rates", "500",
+               "--realtime-modes", "composed", "containers", "--realtime-rates", "500",
                "--scaling", "--scaling-duration", "0.02", "--scaling-axles", "1", "2", "--scaling-rates", "500",
                "--markdown", "--batch-runs", "2", "--batch-stacks", "dac"]
     result = subprocess.run(command, capture_output=True, text=True, timeout=900, check=False)
@@ -57,8 +57,9 @@ def test_benchmark_runs_and_writes_every_figure(tmp_path):
     analysis = figures["analysis"]
     assert analysis["run"] == "composed+recorder" and analysis["messages"] > 0
     assert {"read", "record", "metrics", "cpu"} <= analysis.keys() and "analysis of the" in result.stdout
-    realtime = figures["realtime"]["composed 500 Hz"]
-    assert 0 <= realtime["deadline_miss_rate"] <= 1 and len(realtime["late_commands"]) == 2
+    assert set(figures["realtime"]) == {"composed 500 Hz", "containers 500 Hz"}
+    for realtime in figures["realtime"].values():
+        assert 0 <= realtime["deadline_miss_rate"] <= 1 and len(realtime["late_commands"]) == 2
     assert set(figures["realtime_floor"]) == {"500 Hz without recorder", "500 Hz with recorder"}
     for floor in figures["realtime_floor"].values():
         assert floor["ticks"] == 25 and 0 <= floor["deadline_miss_rate"] <= 1
