@@ -77,7 +77,8 @@ class FloorGraph:
 
     def __init__(self, context: rclpy.Context, axles: int, control_rate: float, record: bool,
                  here: Collection[str] | None = None) -> None:
-        """The floor's nodes whose FQNs are in `here` (None: every one) in `context`."""
+        """The floor's nodes whose FQNs are in `here` (None: every one) in `context`; a node of the
+        graph the floor has not (a sander, the train) is left out."""
         self.rate = control_rate
         self.axles = axles
         self.here = here
