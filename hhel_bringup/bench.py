@@ -290,11 +290,12 @@ def main(argv: list[str] | None = None) -> int:
         steps = round(duration * scenario.control_rate)
         layouts = ["composed"] + (["containers"] if any(CONFIGURATIONS[n][0] == "containers"
                                                         for n in args.configurations) else [])
+        groups = {(layout, record): grouping(graph_scenario, wiring, layout, record)
+                  for layout in layouts for record in (False, True)}
         results["floor"] = {
-            floor_name(layout, record): measure_floor_run(
-                scenario.locomotive.axle_count, scenario.control_rate, steps, record,
-                grouping(graph_scenario, wiring, layout, record))
-            for layout in layouts for record in (False, True)
+            floor_name(layout, record): measure_floor_run(scenario.locomotive.axle_count, scenario.control_rate,
+                                                          steps, record, grouped)
+            for (layout, record), grouped in groups.items()
         }
         for name, run in results["runs"].items():
             floor = results["floor"].get(floor_name(run["mode"], run["recorded"]))
@@ -304,7 +305,7 @@ def main(argv: list[str] | None = None) -> int:
             for layout in layouts:
                 results[f"{layout}+recorder_bound"] = lower_bound(
                     results["runs"]["reference"], results["floor"][floor_name(layout, True)], scenario.control_rate,
-                    shared_by=1 if layout == "composed" else 2)
+                    shared_by=len(groups[layout, True] or [None]))
         results["realtime"] = {}
         for mode in args.realtime_modes:
             for rate in args.realtime_rates:

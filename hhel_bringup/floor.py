@@ -35,7 +35,8 @@ import struct
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -302,11 +303,27 @@ class RealtimeFloorGraph(FloorGraph):
                                    np.array(self.step_seconds))
 
 
-def floor_context(domain_id: int) -> rclpy.Context:
-    """A started rclpy context in ROS domain `domain_id` (isolation applied by the caller)."""
+@contextmanager
+def spinning(domain_id: int, graph_class: type[FloorGraph], *args,
+             plant_apart: bool = False) -> Iterator[tuple[FloorGraph, EventsExecutor]]:
+    """`graph_class(context, *args)` in a started rclpy context of ROS domain `domain_id`
+    (isolation applied by the caller), its nodes on one EventsExecutor (the plant not, with
+    `plant_apart`: it spins on a thread of its own); the nodes destroyed and the context shut
+    down after."""
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-    return context
+    nodes: list[Node] = []
+    try:
+        executor = EventsExecutor(context=context)
+        graph = graph_class(context, *args)
+        nodes = graph.nodes
+        for node in nodes[1:] if plant_apart else nodes:
+            executor.add_node(node)
+        yield graph, executor
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
 
 
 def measure_floor(domain_id: int, axles: int, control_rate: float, steps: int, record: bool,
@@ -317,21 +334,15 @@ def measure_floor(domain_id: int, axles: int, control_rate: float, steps: int, r
     others = [(sorted(group), subprocess.Popen([sys.executable, "-m", "hhel_bringup.floor", str(domain_id), str(axles),
                                                 repr(control_rate), "record" if record else "no-record", *group]))
               for group in (groups or [])[1:]]
-    context = floor_context(domain_id)
-    executor = EventsExecutor(context=context)
-    graph = FloorGraph(context, axles, control_rate, record, groups[0] if groups else None)
     try:
-        for node in graph.nodes:
-            executor.add_node(node)
-        result = graph.run(executor, steps, alive=lambda: all(process.poll() is None for _, process in others))
+        with spinning(domain_id, FloorGraph, axles, control_rate, record, groups[0] if groups else None) as (
+                graph, executor):
+            result = graph.run(executor, steps, alive=lambda: all(process.poll() is None for _, process in others))
         exited = [", ".join(group) for group, process in others if process.poll() is not None]
         if exited:
             raise RuntimeError(f"the floor's process of {'; '.join(exited)} exited during the run")
         return result
     finally:
-        for node in graph.nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
         for _, process in others:
             process.terminate()
             process.wait(timeout=30)
@@ -342,17 +353,11 @@ def measure_realtime_floor(domain_id: int, axles: int, control_rate: float, step
     """Run the real-time floor for `steps` periods of 1 / `control_rate` [Hz] in ROS domain
     `domain_id` (isolation applied by the caller); the GIL switch interval is restored after."""
     switch_interval = sys.getswitchinterval()
-    context = floor_context(domain_id)
-    executor = EventsExecutor(context=context)
-    graph = RealtimeFloorGraph(context, axles, control_rate, record)
     try:
-        for node in graph.nodes[1:]:  # the plant spins on its own thread
-            executor.add_node(node)
-        return graph.run_realtime(executor, steps)
+        with spinning(domain_id, RealtimeFloorGraph, axles, control_rate, record, plant_apart=True) as (
+                graph, executor):
+            return graph.run_realtime(executor, steps)
     finally:
-        for node in graph.nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
         sys.setswitchinterval(switch_interval)
 
 
@@ -361,19 +366,11 @@ def serve(argv: list[str]) -> int:
     CONTROL_RATE record|no-record FQN...) spun until SIGINT or SIGTERM; the exit code."""
     domain_id, axles, control_rate, record, *here = argv
     stop = catch_stop_signals()
-    context = floor_context(int(domain_id))
-    executor = EventsExecutor(context=context)
-    graph = FloorGraph(context, int(axles), float(control_rate), record == "record", set(here))
-    try:
-        for node in graph.nodes:
-            executor.add_node(node)
+    with spinning(int(domain_id), FloorGraph, int(axles), float(control_rate), record == "record", set(here)) as (
+            _, executor):
         while not stop:
             executor.spin_once(timeout_sec=0.1)
-        return 0
-    finally:
-        for node in graph.nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+    return 0
 
 
 if __name__ == "__main__":
