@@ -5,6 +5,11 @@ in fail-safe: the reason names the node or publisher at fault).
 A numpy-only core shared by the plant node and the reference runner, so both publish the
 same /diagnostics: `update` is called once per control step with the truth of t_k and returns
 the entries to publish when a level changed or every `period_steps` steps, else None.
+
+A late command holds its axle's WARN until the next periodic report: the level does not flip
+with each period's command. Flipping, a graph late every other period published /diagnostics at
+nearly every step (1359 in 3000 steps at 500 Hz), and each one cost the plant and its 16 readers
+more than a step, so the lateness fed itself.
 """
 
 from __future__ import annotations
@@ -48,7 +53,8 @@ class HealthMonitor:
         self.levels = [DIAGNOSTIC_OK] * axle_count
         self.counts = {name: np.zeros(axle_count, dtype=int) for name in COUNTERS}
         self.last_saturated = np.zeros(axle_count, dtype=bool)
-        self.last_late = np.zeros(axle_count, dtype=bool)
+        self.late_in_period = np.zeros(axle_count, dtype=bool)
+        """Axles with a command late since the last periodic report."""
         self.refused = np.zeros(axle_count, dtype=bool)
         """Axles with a command rejected or ignored since the last update."""
         self.faults: dict[int, str] = {}
@@ -72,7 +78,7 @@ class HealthMonitor:
     def record_late(self, late: np.ndarray) -> None:
         """(A,) bool: which axles' commands missed the last period's deadline (real-time mode)."""
         self.counts["late_commands"] += late
-        self.last_late = np.asarray(late, dtype=bool)
+        self.late_in_period |= np.asarray(late, dtype=bool)
 
     def record_refused(self, axle: int, counter: str) -> None:
         """One command of `axle` (1-based) was rejected or ignored (`rejected_commands` or `ignored_commands`)."""
@@ -91,12 +97,15 @@ class HealthMonitor:
             if creep > truth.optimal_creep_speed[i] + self.skid_margin or i + 1 in self.faults:
                 levels.append(DIAGNOSTIC_ERROR)
             elif (creep > truth.optimal_creep_speed[i] + self.warn_margin or self.last_saturated[i]
-                  or self.last_late[i] or self.refused[i]):
+                  or self.late_in_period[i] or self.refused[i]):
                 levels.append(DIAGNOSTIC_WARN)
             else:
                 levels.append(DIAGNOSTIC_OK)
         self.refused[:] = False
-        if levels == self.levels and step % self.period_steps != 0:
+        periodic = step % self.period_steps == 0
+        if periodic:
+            self.late_in_period[:] = False
+        if levels == self.levels and not periodic:
             return None
         self.levels = levels
         return self.entries(truth, self.faults)

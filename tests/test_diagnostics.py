@@ -11,13 +11,17 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from types import SimpleNamespace
 
+import numpy as np
 import pytest
 import yaml
 from graph_helpers import CONFIG, short_reference_bag
 
 from hhel_analysis.bag_reader import read_messages
 from hhel_msgs_py import contract
+from hhel_msgs_py.convert import DIAGNOSTIC_OK, DIAGNOSTIC_WARN
+from hhel_plant.health import HealthMonitor
 
 ANALYZERS = CONFIG / "diagnostics_analyzers.yaml"
 LEVELS = {0, 1, 2, 3}
@@ -113,3 +117,19 @@ def test_every_status_falls_under_exactly_one_locomotive_and_axle(statuses):
         group = f"Locomotive {locomotive}" if locomotive else "Locomotive"
         assert [a.path for a in matched] == [(group, f"Axle {axle}")], status.name
         assert matched[0].item_name(status.name) == "drive"
+
+
+def test_a_late_command_holds_its_axle_at_warn_until_the_periodic_report():
+    """In real time an axle late every other period would flip OK/WARN at every step, and each
+    flip is a /diagnostics message; the late flag holds WARN until the next periodic report."""
+    health = HealthMonitor(axle_count=2, warn_margin=0.05, period_steps=100)
+    truth = SimpleNamespace(creep_speed=np.zeros(2), optimal_creep_speed=np.ones(2), adhesion=np.zeros(2))
+    published = {}
+    for step in range(1, 301):
+        health.record_late(np.array([step % 2 == 0 and step < 150, False]))
+        entries = health.update(step, truth)
+        if entries is not None:
+            published[step] = [entry.level for entry in entries]
+    warn, ok = [DIAGNOSTIC_WARN, DIAGNOSTIC_OK], [DIAGNOSTIC_OK, DIAGNOSTIC_OK]
+    assert published == {2: warn, 100: warn, 101: ok, 102: warn, 200: warn, 201: ok, 300: ok}  # at most 3 a period
+    assert list(health.late_commands) == [74, 0]
