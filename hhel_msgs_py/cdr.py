@@ -348,6 +348,12 @@ class CdrReader:
         length = self.uint32()
         self.offset += length
 
+    def string(self) -> str:
+        """string."""
+        length = self.uint32()
+        start, self.offset = self.offset, self.offset + length
+        return self.data[start:self.offset - 1].decode()
+
     def skip_header(self) -> None:
         """Skip std_msgs/Header."""
         self.offset += 8
@@ -409,6 +415,23 @@ def _odometry_position(data: bytes) -> int:
     reader.skip_string()
     reader.align(8)
     return reader.offset
+
+
+def read_status_message(data: bytes, name: str) -> str | None:
+    """The message of the status named `name` in a serialized diagnostic_msgs/DiagnosticArray
+    (None if it has none), its other fields and statuses skipped unread."""
+    reader = CdrReader(data)
+    reader.skip_header()
+    for _ in range(reader.uint32()):
+        reader.offset += 1  # level (byte)
+        found = reader.string() == name
+        if found:
+            return reader.string()
+        reader.skip_string()  # message
+        reader.skip_string()  # hardware_id
+        for _ in range(2 * reader.uint32()):  # KeyValue: key, value
+            reader.skip_string()
+    return None
 
 
 def read_motor_state(data: bytes) -> tuple[float, float]:

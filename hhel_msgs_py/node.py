@@ -59,7 +59,7 @@ from rclpy.task import Future
 from std_msgs.msg import String
 
 from hhel_msgs_py import contract
-from hhel_msgs_py.cdr import CDR_MESSAGES
+from hhel_msgs_py.cdr import CDR_MESSAGES, read_status_message
 from hhel_msgs_py.echo import message_class
 from hhel_msgs_py.graph import GraphView, Unready, fqn
 from hhel_msgs_py.middleware import use_profile
@@ -342,13 +342,16 @@ class HhelNode(Node):
             status_name = contract.drive_status_name(contract.axle_of_namespace(namespace),
                                                      contract.split_locomotive(namespace)[0])
             self.create_subscription(DiagnosticArray, self.resolve(contract.DIAGNOSTICS),
-                                     lambda m: self._on_diagnostics(m, status_name), self.step_reader_qos())
+                                     lambda data: self._on_diagnostics(data, status_name), self.step_reader_qos(),
+                                     raw=True)
 
-    def _on_diagnostics(self, message: DiagnosticArray, status_name: str) -> None:
-        """Follow whether the plant has this node's axle in fail-safe."""
-        for status in message.status:
-            if status.name == status_name:
-                self.fail_safe = status.message.startswith(contract.FAIL_SAFE)
+    def _on_diagnostics(self, data: bytes, status_name: str) -> None:
+        """Follow whether the plant has this node's axle in fail-safe (its status read from the
+        serialized array: a DiagnosticArray of eight statuses built as Python messages by each of
+        the sixteen readers cost more than the plant's whole step)."""
+        message = read_status_message(data, status_name)
+        if message is not None:
+            self.fail_safe = message.startswith(contract.FAIL_SAFE)
 
     def follow_step(self, step: int) -> None:
         """Call with each step processed, in order: a gap in the steps (in lock-step; in real time

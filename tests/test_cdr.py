@@ -71,6 +71,26 @@ def test_truth_and_diagnostics(axle, step, values, surface, locomotive):
     same_as_rosbags("/diagnostics", "diagnostics", step, 1000.0, entries, locomotive)
 
 
+statuses = st.lists(st.tuples(st.integers(0, 3), texts, texts, texts, st.lists(st.tuples(texts, texts), max_size=4)),
+                   max_size=6)
+
+
+@given(statuses, texts)
+def test_a_status_message_is_read_from_any_diagnostic_array(entries, wanted):
+    """The cold-start nodes' reading of /diagnostics, which anyone may publish: each status's
+    message as rclpy deserializes it, the first of several of one name, None if none has it."""
+    message = message_class("diagnostic_msgs/msg/DiagnosticArray")()
+    status_class = message_class("diagnostic_msgs/msg/DiagnosticStatus")
+    pair_class = message_class("diagnostic_msgs/msg/KeyValue")
+    message.status = [status_class(level=bytes([level]), name=name, message=text, hardware_id=hardware,
+                                   values=[pair_class(key=key, value=value) for key, value in pairs])
+                      for level, name, text, hardware, pairs in entries]
+    data = serialize_message(message)
+    for name in [wanted] + [status.name for status in message.status]:
+        expected = next((status.message for status in message.status if status.name == name), None)
+        assert cdr.read_status_message(data, name) == expected
+
+
 @given(texts)
 def test_strings(text):
     same_as_rosbags("/hhel/status", "text", text)
