@@ -51,6 +51,7 @@ class AlgorithmNode(HhelNode):
     default_kind = ""
     """The kind run when parameter `kind` is not given ('' : the role's only algorithm)."""
     namespaces = "/axleN, N = 1..8 (in a consist: /locoL/axleN), -r __ns:=/axleN"
+    holds_first_output = True
     example_namespace = "/axle1"
     per_locomotive = True
 
@@ -120,6 +121,10 @@ class AlgorithmNode(HhelNode):
         return type(f"{role.capitalize()}Node", (cls,), {
             "role": role, "default_kind": default_kind, "node_name": role,
             "example_arguments": () if default_kind else ("-p", f"kind:={registry().kinds(role)[0]}")})
+
+    def output_held(self) -> bool:
+        """The first output has not gone out yet."""
+        return not self.publishing
 
     def readers_missing(self) -> list[str]:
         """Why the first output cannot go out yet ([] once it can)."""

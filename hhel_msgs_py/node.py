@@ -62,7 +62,7 @@ from hhel_msgs_py import contract
 from hhel_msgs_py.cdr import CDR_MESSAGES, read_status_message
 from hhel_msgs_py.echo import message_class
 from hhel_msgs_py.graph import GraphView, Unready, fqn
-from hhel_msgs_py.middleware import use_profile
+from hhel_msgs_py.middleware import lease_duration, use_profile
 from hhel_msgs_py.parameters import Entry, Parameter, declare, with_values
 from hhel_msgs_py.usage import print_help, wants_help
 from hhel_spec.registry import Wiring, registry
@@ -150,6 +150,9 @@ class HhelNode(Node):
     """--ros-args of its --help's example of the node alone."""
     per_locomotive = False
     """In a consist, each locomotive has its own node of this class (in /locoN)."""
+    holds_first_output = False
+    """The node holds its first per-step output until the graph shows its readers ready
+    (GraphView.unready), and so follows /hhel/faults meanwhile (on_fault_report)."""
 
     def __init__(self, cli_args: list[str] | None = None, context=None) -> None:
         super().__init__(self.node_name, cli_args=cli_args, context=context)
@@ -201,6 +204,8 @@ class HhelNode(Node):
         self.run_status: dict = {"state": "waiting", "step": 0, "message": ""}
         """The plant's latest /hhel/status (state, step, message, faults)."""
         self.create_subscription(String, contract.STATUS, self._on_status, LATCHED_QOS)
+        if self.holds_first_output:
+            self.create_subscription(String, contract.FAULTS, self.on_fault_report, LATCHED_QOS)
         self.waiting_said: tuple[float, str] | None = None
         """When log_waiting last logged and what (None before its first call)."""
 
@@ -210,6 +215,28 @@ class HhelNode(Node):
         self.run_status = yaml.safe_load(message.data)
         if not self.done.done() and self.run_status.get("state") in ("finished", "error"):
             self.done.set_result(0)
+
+    def output_held(self) -> bool:
+        """The node has not published its first per-step output yet (holds_first_output nodes)."""
+        return False
+
+    def on_fault_report(self, message: String) -> None:
+        """/hhel/faults (holds_first_output nodes): a node that died while this one holds its
+        first output keeps its subscriptions in the graph, matched, until its lease runs out; they
+        would count as those of its respawned instance, which then missed this node's first
+        output (the run hung at step 0). They count no more (forget_readers)."""
+        report = yaml.safe_load(message.data)
+        if report.get("event") == "exited" and self.output_held():
+            self.forget_readers(str(report.get("node")))
+
+    def forget_readers(self, node: str) -> None:
+        """The subscriptions of `node` (FQN) on this node's per-step topics count no more for
+        readiness, for the lease and a second (a user's own profile with a longer lease: from then
+        on they count again)."""
+        gids = [tuple(info.endpoint_gid) for topic in self._step_publishers
+                for info in self.get_subscriptions_info_by_topic(topic)
+                if fqn(info.node_name, info.node_namespace) == node]
+        self.graph.forget(gids, lease_duration() + 1.0)
 
     # parameters -------------------------------------------------------------------------
     @classmethod
@@ -399,14 +426,16 @@ class HhelNode(Node):
     @classmethod
     def topics(cls, namespace: str, values: dict[str, Any], scenario: Scenario) -> tuple[list[str], list[str]]:
         """(read, written): the topics a node of this class in `namespace` with these parameter
-        values subscribes to and publishes, as the contract's topology gives them, and the run's
-        /hhel/status it follows and its /hhel/published report."""
+        values subscribes to and publishes, as the contract's topology gives them, the run's
+        /hhel/status it follows (and /hhel/faults, if it holds_first_output) and its
+        /hhel/published report."""
         me = fqn(cls.node_name, namespace)
         edges = contract.topology(cls.graph_wiring(values, scenario), cls.axles_of(namespace, values, scenario),
                                   values["record"], scenario.locomotive_count)
         reads = [edge.topic for edge in edges if me in edge.subscribers]
         writes = [edge.topic for edge in edges if edge.publisher == me]
-        return reads + [contract.STATUS], writes + [contract.PUBLISHED]
+        follows = [contract.STATUS] + ([contract.FAULTS] if cls.holds_first_output else [])
+        return reads + follows, writes + [contract.PUBLISHED]
 
     @functools.cached_property
     def topology_readers(self) -> dict[str, tuple[str, ...]]:

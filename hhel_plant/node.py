@@ -67,8 +67,7 @@ from std_msgs.msg import String
 
 from hhel_core.signals import COMMAND, bogie_count
 from hhel_msgs_py import cdr, contract
-from hhel_msgs_py.graph import fqn, group_names
-from hhel_msgs_py.middleware import lease_duration
+from hhel_msgs_py.graph import group_names
 from hhel_msgs_py.node import LATCHED_QOS
 from hhel_msgs_py.parameters import REALTIME, Entry, Parameter, Section
 from hhel_plant.failsafe import FailSafeSettings, fail_safe_torque
@@ -111,11 +110,11 @@ class PlantNode(SteppingNode):
 
     @classmethod
     def topics(cls, namespace: str, values: dict, scenario: Scenario) -> tuple[list[str], list[str]]:
-        """The topology's, /hhel/faults, and its own status, timing and (single locomotive) scenario."""
+        """The topology's, and its own status, timing and (single locomotive) scenario."""
         reads, writes = super().topics(namespace, values, scenario)
         own = contract.split_locomotive(namespace)[0] if scenario.consist is not None else None
         latched = [contract.in_locomotive(topic, own) for topic in (contract.STATUS, contract.TIMING)]
-        return reads + [contract.FAULTS], writes + latched + ([] if own else [contract.SCENARIO])
+        return reads, writes + latched + ([] if own else [contract.SCENARIO])
 
     def __init__(self, cli_args: list[str] | None = None, context=None) -> None:
         super().__init__(cli_args, context)
@@ -206,7 +205,6 @@ class PlantNode(SteppingNode):
         if not self.consist:  # a consist's train node publishes it
             scenario_publisher = self.create_publisher(String, contract.SCENARIO, LATCHED_QOS)
             self.publish(scenario_publisher, self.messages.text(scenario.text))
-        self.create_subscription(String, contract.FAULTS, self.on_fault_report, LATCHED_QOS)
         self.axle_outputs = {axle: {f"{contract.axle_namespace(axle, self.locomotive)}/{node.role}":
                                     contract.signal_topic_of(node.output.name, axle, self.locomotive)
                                     for node in self.wiring.nodes} for axle in self.controlled}
@@ -527,7 +525,9 @@ class PlantNode(SteppingNode):
 
     def on_fault_report(self, message: String) -> None:
         """/hhel/faults: from the orchestrator, an axle's node died (fault its axle at once) or was
-        respawned; from the recorder, it cannot write the bag (end the run, cause write)."""
+        respawned; from the recorder, it cannot write the bag (end the run, cause write). Before
+        step 0, a dead node's subscriptions count no more (HhelNode.on_fault_report)."""
+        super().on_fault_report(message)
         report = yaml.safe_load(message.data)
         node, event = str(report.get("node")), report.get("event")
         if event == contract.WRITE_FAILED:
@@ -537,8 +537,6 @@ class PlantNode(SteppingNode):
             return
         self.dead_nodes.add(node)
         self.trust.clear()
-        if not self.started:
-            self.forget_readers(node)
         if node == self.sander and self.started:
             self.fault_sander(f"node {node} exited with code {report.get('code')}")
             return
@@ -550,16 +548,6 @@ class PlantNode(SteppingNode):
             return
         if axle in self.controlled and self.started:
             self.fault(axle, f"node {node} exited with code {report.get('code')}")
-
-    def forget_readers(self, node: str) -> None:
-        """`node` died before step 0: its subscriptions of the plant's topics stay in the graph
-        (and matched) until its lease runs out, and would count as those of its respawned
-        instance, which then missed step 0 (the run hung). They count no more, for the lease and
-        a second (a user's own profile with a longer lease: from then on they count again)."""
-        gids = [tuple(info.endpoint_gid) for publisher in self.step_publishers()
-                for info in self.get_subscriptions_info_by_topic(publisher.topic_name)
-                if fqn(info.node_name, info.node_namespace) == node]
-        self.graph.forget(gids, lease_duration() + 1.0)
 
     def check_progress(self) -> None:
         """Watchdog (steady clock): foreign command publishers, axle nodes that left the graph; in

@@ -49,6 +49,7 @@ class SteppingNode(HhelNode):
 
     what = "graph"
     """What is not ready, for the start-up messages."""
+    holds_first_output = True
 
     @classmethod
     def parameters(cls, scenario: Scenario, leading: dict) -> list[Entry]:
@@ -86,6 +87,10 @@ class SteppingNode(HhelNode):
         self.settling = Settling(self.steady)
         self.hinted = False
         self.startup_timer = self.create_timer(START_CHECK_PERIOD, self.try_start, clock=self.steady)
+
+    def output_held(self) -> bool:
+        """Step 0 is not taken yet."""
+        return not self.started
 
     def step_publishers(self) -> list:
         """The per-step publishers whose readers must be matched before step 0."""

@@ -19,11 +19,14 @@ import numpy as np
 import pytest
 import rclpy
 from graph_helpers import CONFIG, node_pid, shortened_paper, shortened_scenario, wait_for_subscriber
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.time import Time
+from std_msgs.msg import String
 
 from hhel_analysis.analysis import analyse_bag
 from hhel_analysis.bag_reader import bag_summary
 from hhel_bringup.isolation import ENV_LOCK_DIR, isolated_environment, reserve_domain_id
+from hhel_msgs_py import contract
 from hhel_msgs_py import node as hhel_node
 from hhel_msgs_py.algorithm import AlgorithmNode
 from hhel_msgs_py.graph import GraphView
@@ -423,7 +426,7 @@ def test_a_reader_whose_name_came_before_its_endpoints_is_waited_for():
 def test_a_dead_readers_subscription_does_not_stand_for_its_respawned_instance():
     """A node killed before step 0 keeps its subscriptions in the graph, matched, until its lease
     runs out: the plant counted the dead observer's for its respawned instance, took step 0
-    before the new one subscribed, and the run hung at step 0. Forgotten (PlantNode.forget_readers),
+    before the new one subscribed, and the run hung at step 0. Forgotten (HhelNode.forget_readers),
     they count neither as the observer's subscription nor among the matches."""
     def subscription(gid: int) -> SimpleNamespace:
         return SimpleNamespace(node_name="observer", node_namespace="/axle1", qos_profile=hhel_node.STEP_QOS,
@@ -445,3 +448,43 @@ def test_a_dead_readers_subscription_does_not_stand_for_its_respawned_instance()
     assert not view.unready(publisher, ("/axle1/observer",), present, ours)[0]
     view.forget([tuple([1] * 16)], 0.0)  # the forgetting has lapsed: counted again
     assert view.unready(publisher, ("/axle1/observer",), present, ours)[0].unmatched == 0
+
+
+def test_an_algorithm_node_holding_its_first_output_forgets_a_dead_readers_subscription(monkeypatch):
+    """As the plant (above), an observer that has not sent its first estimate follows
+    /hhel/faults: once told that /axle1/seeker exited, the seeker's subscription of
+    /axle1/mu_hat (a dead process's stays in the graph until its lease runs out; here the node
+    lives on) no longer stands for it, and the first estimate waits for a new one."""
+    with reserve_domain_id() as reservation:
+        for key, value in isolated_environment(reservation.domain_id).items():
+            monkeypatch.setenv(key, value)
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=reservation.domain_id)
+        arguments = ["--ros-args", "-r", "__ns:=/axle1"]
+        observer = AlgorithmNode.for_role("observer", "ntsmo")(arguments, context)
+        seeker = AlgorithmNode.for_role("seeker", "smes")(arguments, context)
+        orchestrator = rclpy.create_node("orchestrator", context=context)
+        faults = orchestrator.create_publisher(String, contract.FAULTS, hhel_node.LATCHED_QOS)
+        executor = SingleThreadedExecutor(context=context)
+        for node in (observer, seeker, orchestrator):
+            executor.add_node(node)
+
+        def seeker_counted(wanted: bool) -> bool:
+            """Spin until the observer counts the seeker's subscription (or, not wanted, does not)."""
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+                waiting = [line for line in observer.readers_missing() if line.startswith("/axle1/seeker ")]
+                if (not waiting) == wanted:
+                    return True
+            return False
+
+        try:
+            assert seeker_counted(True)
+            faults.publish(String(data=contract.fault_text("/axle1/seeker", "exited", -9)))
+            assert seeker_counted(False)
+            assert observer.output_held() and "/axle1/seeker" in observer.graph.nodes()  # still there, not counted
+        finally:
+            for node in (observer, seeker, orchestrator):
+                node.destroy_node()
+            rclpy.try_shutdown(context=context)
