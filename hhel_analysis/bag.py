@@ -37,6 +37,11 @@ from hhel_msgs_py import contract
 
 TYPESTORE: Typestore = get_typestore(Stores.ROS2_JAZZY)
 """The message definitions of ROS 2 Jazzy, as rosbags ships them."""
+CHUNK_SIZE = 64 * 1024
+"""[bytes] of message records after which BagWriter closes an MCAP chunk (rosbags' own limit is
+1 MiB). Closing one indexes each of its messages in Python on the recorder's thread: about
+5 ms for a 1 MiB chunk of the graph's messages (some 5000), several real-time periods late at
+once; 0.3 ms for this size, within a period's slack."""
 
 INFO_KEYS = {
     "hhel.scenario": "scenario name",
@@ -173,6 +178,8 @@ class BagWriter:
         connection, start, writer = self.connections[topic], self.file.position, self.writer
         try:
             writer.storage.write(connection, log_time_ns, cdr)
+            if writer.storage.chunk.bio.tell() > CHUNK_SIZE:
+                writer.storage.close_chunk()
         except OSError as error:  # writing the chunk the message closed
             self.file.cut(start)
             self.fail(error)

@@ -3,7 +3,7 @@ closed, or recovered (hhel_analysis.recover).
 
 rosbags' MCAP writer (rosbags 0.11, `McapWriter`) writes its file through `storage.bio`, a
 buffered file it opens itself: messages go into a chunk in memory, and the file gets only whole
-chunks (~1 MiB, each followed by its message indexes) and, at close, the summary. A buffered
+chunks (~64 KiB, bag.CHUNK_SIZE, each followed by its message indexes) and, at close, the summary. A buffered
 file that failed half-way (no space, a read-only or failing file system) holds bytes that may or
 may not reach the disk later. McapFile takes its place: unbuffered (each record goes to the
 kernel as rosbags writes it, three write calls per record: the chunk and a message index per

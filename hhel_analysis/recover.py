@@ -6,9 +6,10 @@ metadata.yaml only in close()), or one that could not close its bag (no space, a
 system; hhel_analysis.bag_file): the bag folder with its .mcap file and no metadata.yaml. The
 file holds the header, then every chunk rosbags completed, each followed by its message
 indexes, and ends inside a record (a BagWriter that could not write cuts it after its last
-complete one, where the file system lets it): no summary, no footer. rosbags fills a chunk in
-memory and writes it once it exceeds 1 MiB, so the kill loses the last 1 MiB of message records
-at most (~640 control steps of a one-axle run, ~170 of the eight-axle paper run); everything before is
+complete one, where the file system lets it): no summary, no footer. A chunk fills in memory
+and is written once it exceeds CHUNK_SIZE (64 KiB, hhel_analysis.bag), so the kill loses the last
+64 KiB of message records at most (~40 control steps of a one-axle run, ~11 of the eight-axle
+paper run); everything before is
 on disk (what was written reached the kernel, which a SIGKILL does not undo). rosbags cannot
 open such a bag (no metadata.yaml, then "File end magic is invalid"), nor can mcap's seeking
 reader (it starts at the footer); mcap's StreamReader yields every complete record front to

@@ -49,7 +49,7 @@ from hhel_spec.scenario import load_scenario
 DURATION = 2.0
 """Sim time [s] of the graph runs (their start-up check wants about 18 MB for bag and analysis)."""
 FAIL_AT = 0.5
-"""Sim time [s] at which the output folder fails (a few 1 MiB chunks of the bag are on disk)."""
+"""Sim time [s] at which the output folder fails (many 64 KiB chunks of the bag are on disk)."""
 DISK = "size=20m"
 """A tmpfs with room for the start-up check of a DURATION run."""
 PROCESSES_AXLES = 4

@@ -27,7 +27,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import Writer
 
 from hhel_analysis.__main__ import main
-from hhel_analysis.bag import BagWriter
+from hhel_analysis.bag import CHUNK_SIZE, BagWriter
 from hhel_analysis.bag_reader import BagError, bag_summary, read_messages
 from hhel_analysis.recover import UNFINISHED, WORK_FOLDER, recover_bag
 from hhel_msgs_py import contract
@@ -37,8 +37,6 @@ RATE = 1000.0
 """Control rate [Hz]."""
 STEPS = 3000
 """Control steps written before the kill: 9 messages each, ~4.7 MiB of message records."""
-CHUNK_BYTES = 2**20
-"""rosbags writes a chunk once its records exceed 1 MiB, so a kill loses at most 1 MiB of records."""
 RECORD_OVERHEAD = 31
 """Bytes of an MCAP message record besides the message (opcode, length, channel, sequence, times)."""
 STEP_TOPICS = [contract.CLOCK, contract.VELOCITY, contract.ACCELERATION, contract.ODOMETRY] + [
@@ -50,7 +48,7 @@ import sys
 from pathlib import Path
 sys.path.insert(0, {str(Path(__file__).parent)!r})
 from test_recover import STEPS, written
-from hhel_analysis.bag import BagWriter
+from hhel_analysis.bag import CHUNK_SIZE, BagWriter
 from hhel_msgs_py import contract
 bag = BagWriter(Path(sys.argv[1]))
 for topic, log_time, cdr in written(STEPS):
@@ -159,7 +157,7 @@ def test_recover_makes_a_readable_prefix_of_what_was_written(bag, complete):
     count = assert_prefix(bag)
     expected = written(STEPS)
     lost = sum(len(cdr) + RECORD_OVERHEAD for _, _, cdr in expected[count:])
-    assert 0 < lost <= CHUNK_BYTES  # the chunk in memory at the kill, nothing else
+    assert 0 < lost <= CHUNK_SIZE  # the chunk in memory at the kill, nothing else
     assert count > len(expected) / 2
     end_ns = max(t for _, t, _ in expected[:count])
     assert f"{bag}: recovered {count} messages on {len(STEP_TOPICS) + 2} topics" in run.stdout
