@@ -118,6 +118,15 @@ class RecorderNode(HhelNode):
         """/hhel/timing (a consist's /locoN/hhel/timing too) by topic: the refused commands."""
         self.discovery = self.create_timer(DISCOVERY_PERIOD, self.discover, clock=self.steady)
 
+    def _subscribe(self, topic: str, callback: Callable[[bytes], None], qos_profile: QoSProfile) -> None:
+        """Subscribe (HhelNode._subscribe) and, for a per-step topic, register it in the bag now,
+        as rosbag2 does when it subscribes: registering a topic builds its message definition,
+        about 1 ms, and the first messages of the graph's 45 per-step topics, all at step 0, held
+        the recorder up for 48 ms, the first 24 periods late in real time at 500 Hz."""
+        super()._subscribe(topic, callback, qos_profile)
+        if topic in self.stamped and self.bag is not None:
+            self.bag.add_topic(topic, contract.message_type(topic), [contract_qos(topic)])
+
     def step_reader_qos(self) -> QoSProfile:
         """STEP_QOS as deep as the run is long: the recorder is no part of the lock-step (the
         plant does not wait for it) and can fall behind by any number of steps. A starved
