@@ -71,11 +71,13 @@ def test_truth_and_diagnostics(axle, step, values, surface, locomotive):
     same_as_rosbags("/diagnostics", "diagnostics", step, 1000.0, entries, locomotive)
 
 
-statuses = st.lists(st.tuples(st.integers(0, 3), texts, texts, texts, st.lists(st.tuples(texts, texts), max_size=4)),
-                   max_size=6)
+ros_texts = st.text(st.characters(blacklist_characters="\x00"), max_size=40)
+"""Strings a ROS message can carry (C strings: a NUL would end one)."""
+statuses = st.lists(st.tuples(st.integers(0, 3), ros_texts, ros_texts, ros_texts,
+                              st.lists(st.tuples(ros_texts, ros_texts), max_size=4)), max_size=6)
 
 
-@given(statuses, texts)
+@given(statuses, ros_texts)
 def test_a_status_message_is_read_from_any_diagnostic_array(entries, wanted):
     """The cold-start nodes' reading of /diagnostics, which anyone may publish: each status's
     message as rclpy deserializes it, the first of several of one name, None if none has it."""
