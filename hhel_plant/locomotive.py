@@ -465,7 +465,7 @@ class Locomotive:
             traction = float(np.add.reduce(mu)) * p.axle_load * p.gravity
         else:
             motor_acceleration = (shaft_torque - mu * self._load_torque) / self._motor_inertia
-            traction = float(np.dot(mu, self.axle_load)) * p.gravity
+            traction = math.fsum(mu * self.axle_load) * p.gravity  # not BLAS's dot: see _transfer_load
         if self.train_acceleration is None:
             vehicle_acceleration = (traction - p.running_resistance(vehicle_speed)) / p.total_mass
         else:
@@ -587,9 +587,13 @@ class Locomotive:
             self._transfer_load()
 
     def _transfer_load(self) -> None:
-        """Axle loads of the coming period from the tractive forces mu_i W_i g [N] at t_k."""
+        """Axle loads of the coming period from the tractive forces mu_i W_i g [N] at t_k. Each
+        axle's transferred force is summed with math.fsum (correctly rounded), not by a matrix
+        product: BLAS kernels, picked for the CPU, sum in their own order, and the run's results
+        differed in the last bits between an Intel and an AMD machine."""
         p = self.parameters
         _, mu = self._contact(self.motor_speed, self.vehicle_speed)
         force = mu * self.axle_load * p.gravity
-        self.axle_load = np.maximum(p.axle_load + self._transfer @ force / p.gravity, 0.0)
+        transferred = np.array([math.fsum(row) for row in self._transfer * force])
+        self.axle_load = np.maximum(p.axle_load + transferred / p.gravity, 0.0)
         self._load_torque = self.axle_load * p.gravity * self._speed_ratio
