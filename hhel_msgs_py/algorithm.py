@@ -123,8 +123,10 @@ class AlgorithmNode(HhelNode):
             "example_arguments": () if default_kind else ("-p", f"kind:={registry().kinds(role)[0]}")})
 
     def output_held(self) -> bool:
-        """The first output has not gone out yet."""
-        return not self.publishing
+        """The first output has not gone out yet, and the plant says the run has not begun: a
+        node respawned into a running graph drops the steps it missed and needs no reader to
+        have seen its first output, so it forgets no one (HhelNode.on_fault_report)."""
+        return not self.publishing and self.status_heard and self.run_status.get("state") == "waiting"
 
     def readers_missing(self) -> list[str]:
         """Why the first output cannot go out yet ([] once it can)."""

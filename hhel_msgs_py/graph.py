@@ -56,6 +56,8 @@ class GraphView:
         self.node = node
         self.stale: dict[tuple[int, ...], float] = {}
         """Endpoint GID -> until when (time.monotonic() [s]) it is not counted (`forget`)."""
+        self.looked_at: set[tuple[int, ...]] = set()
+        """GIDs of the subscriptions `unready` has seen."""
 
     def forget(self, gids: Iterable[tuple[int, ...]], seconds: float) -> None:
         """Count these endpoints for `seconds` of wall-clock time no more: a dead process's, which
@@ -104,6 +106,7 @@ class GraphView:
         reader, and neither among the publisher's matches."""
         topic = publisher.topic_name
         infos = self.subscribers(topic)
+        self.looked_at.update(tuple(i.endpoint_gid) for i in infos)
         servable_infos = [i for i in infos if servable(publisher.qos_profile, i.qos_profile)]
         compatible = self.counted(servable_infos)
         names = [fqn(i.node_name, i.node_namespace) for i in compatible]

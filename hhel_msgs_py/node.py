@@ -203,6 +203,8 @@ class HhelNode(Node):
         plant reports on /hhel/status that the run ended (a node started by hand ends with it)."""
         self.run_status: dict = {"state": "waiting", "step": 0, "message": ""}
         """The plant's latest /hhel/status (state, step, message, faults)."""
+        self.status_heard = False
+        """run_status is the plant's, not the default."""
         self.create_subscription(String, contract.STATUS, self._on_status, LATCHED_QOS)
         if self.holds_first_output:
             self.create_subscription(String, contract.FAULTS, self.on_fault_report, LATCHED_QOS)
@@ -213,11 +215,13 @@ class HhelNode(Node):
         """Keep the plant's latest /hhel/status; once the run ended (finished or error), this
         node's work is done."""
         self.run_status = yaml.safe_load(message.data)
+        self.status_heard = True
         if not self.done.done() and self.run_status.get("state") in ("finished", "error"):
             self.done.set_result(0)
 
     def output_held(self) -> bool:
-        """The node has not published its first per-step output yet (holds_first_output nodes)."""
+        """The node holds its first per-step output for the run's step 0 (holds_first_output
+        nodes): a reader that dies now may leave subscriptions standing for its respawned instance."""
         return False
 
     def on_fault_report(self, message: String) -> None:
@@ -230,12 +234,16 @@ class HhelNode(Node):
             self.forget_readers(str(report.get("node")))
 
     def forget_readers(self, node: str) -> None:
-        """The subscriptions of `node` (FQN) on this node's per-step topics count no more for
-        readiness, for the lease and a second (a user's own profile with a longer lease: from then
-        on they count again)."""
-        gids = [tuple(info.endpoint_gid) for topic in self._step_publishers
-                for info in self.get_subscriptions_info_by_topic(topic)
-                if fqn(info.node_name, info.node_namespace) == node]
+        """The subscriptions of `node` (FQN) on this node's per-step topics that its readiness
+        checks had seen before count no more, for the lease and a second (a user's own profile
+        with a longer lease: from then on they count again). Only those seen before: a node
+        itself respawned gets the run's earlier deaths from /hhel/faults' history when it
+        starts, its peers' new instances perhaps already in the graph under the dead ones'
+        names (a respawned container's nodes, forgetting each other's, were not back under
+        control before the end of the run)."""
+        gids = [gid for topic in self._step_publishers for info in self.get_subscriptions_info_by_topic(topic)
+                if fqn(info.node_name, info.node_namespace) == node
+                and (gid := tuple(info.endpoint_gid)) in self.graph.looked_at]
         self.graph.forget(gids, lease_duration() + 1.0)
 
     # parameters -------------------------------------------------------------------------

@@ -450,11 +450,14 @@ def test_a_dead_readers_subscription_does_not_stand_for_its_respawned_instance()
     assert view.unready(publisher, ("/axle1/observer",), present, ours)[0].unmatched == 0
 
 
-def test_an_algorithm_node_holding_its_first_output_forgets_a_dead_readers_subscription(monkeypatch):
-    """As the plant (above), an observer that has not sent its first estimate follows
-    /hhel/faults: once told that /axle1/seeker exited, the seeker's subscription of
+@pytest.mark.parametrize("state", ["waiting", "running"])
+def test_an_algorithm_node_holding_its_first_output_forgets_a_dead_readers_subscription(monkeypatch, state):
+    """As the plant (above), an observer that has not sent its first estimate of a run not begun
+    follows /hhel/faults: once told that /axle1/seeker exited, the seeker's subscription of
     /axle1/mu_hat (a dead process's stays in the graph until its lease runs out; here the node
-    lives on) no longer stands for it, and the first estimate waits for a new one."""
+    lives on) no longer stands for it, and the first estimate waits for a new one. Respawned
+    into a running graph, an observer forgets no one: the deaths it hears of may be its peers'
+    that were respawned with it, their new subscriptions under the same names."""
     with reserve_domain_id() as reservation:
         for key, value in isolated_environment(reservation.domain_id).items():
             monkeypatch.setenv(key, value)
@@ -465,6 +468,8 @@ def test_an_algorithm_node_holding_its_first_output_forgets_a_dead_readers_subsc
         seeker = AlgorithmNode.for_role("seeker", "smes")(arguments, context)
         orchestrator = rclpy.create_node("orchestrator", context=context)
         faults = orchestrator.create_publisher(String, contract.FAULTS, hhel_node.LATCHED_QOS)
+        status = orchestrator.create_publisher(String, contract.STATUS, hhel_node.LATCHED_QOS)
+        status.publish(String(data=contract.status_text(state, 0)))
         executor = SingleThreadedExecutor(context=context)
         for node in (observer, seeker, orchestrator):
             executor.add_node(node)
@@ -475,15 +480,21 @@ def test_an_algorithm_node_holding_its_first_output_forgets_a_dead_readers_subsc
             while time.monotonic() < deadline:
                 executor.spin_once(timeout_sec=0.05)
                 waiting = [line for line in observer.readers_missing() if line.startswith("/axle1/seeker ")]
-                if (not waiting) == wanted:
+                if (not waiting) == wanted and observer.status_heard:
                     return True
             return False
 
         try:
             assert seeker_counted(True)
             faults.publish(String(data=contract.fault_text("/axle1/seeker", "exited", -9)))
-            assert seeker_counted(False)
-            assert observer.output_held() and "/axle1/seeker" in observer.graph.nodes()  # still there, not counted
+            if state == "waiting":
+                assert seeker_counted(False)
+                assert "/axle1/seeker" in observer.graph.nodes()  # still there, not counted
+            else:
+                deadline = time.monotonic() + 1.0
+                while time.monotonic() < deadline:
+                    executor.spin_once(timeout_sec=0.05)
+                assert seeker_counted(True) and not observer.graph.stale
         finally:
             for node in (observer, seeker, orchestrator):
                 node.destroy_node()
