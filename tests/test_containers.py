@@ -60,10 +60,11 @@ KILL_AT = 0.6  # s of sim time
 
 
 def test_killed_container_fails_its_axles_safe_then_is_respawned(tmp_path):
-    """The second container (axles 3 and 4 of four) SIGKILLed at KILL_AT of a 3 s run (the
+    """The second container (axles 3 and 4 of four) SIGKILLed at KILL_AT of a 5 s run (the
     respawned container, six nodes, must be back before the end; the first container's axles
-    run on meanwhile: on a loaded machine 1.4 s of sim time were once too few)."""
-    scenario = shortened_scenario("paper", tmp_path / "three.yaml", 3.0, {"axle_count": AXLES})
+    run on meanwhile: on a loaded machine 1.4 s of sim time were once too few, and on a quiet
+    one 2.4 s: its axles back at step 2888 of 3000, 1.8 s of wall time after the kill)."""
+    scenario = shortened_scenario("paper", tmp_path / "five.yaml", 5.0, {"axle_count": AXLES})
     code, out, err = run_with_kill(tmp_path / "run", scenario, "hhel_bringup.container", "/axle3", KILL_AT,
                                    "--mode", "containers", "--respawn", alone=False)
     assert code == 0, err
@@ -81,7 +82,7 @@ def test_killed_container_fails_its_axles_safe_then_is_respawned(tmp_path):
                       for event in ("exited", "respawned")}
     plant_topics = {contract.CLOCK, *(contract.axle_topic(a, contract.MOTOR_STATE) for a in range(1, AXLES + 1))}
     for topic, messages in read_messages(bag, plant_topics).items():  # the plant's container ran on throughout
-        assert sorted(contract.step_of(m, 1000.0) for m in messages) == list(range(3001)), topic
+        assert sorted(contract.step_of(m, 1000.0) for m in messages) == list(range(5001)), topic
     record = read_run(bag).record
     ramp = FailSafeSettings().ramp_rate * load_scenario(str(scenario)).control_period
     for axle, fault in faults.items():
