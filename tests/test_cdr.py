@@ -71,8 +71,8 @@ def test_truth_and_diagnostics(axle, step, values, surface, locomotive):
     same_as_rosbags("/diagnostics", "diagnostics", step, 1000.0, entries, locomotive)
 
 
-ros_texts = st.text(st.characters(blacklist_characters="\x00"), max_size=40)
-"""Strings a ROS message can carry (C strings: a NUL would end one)."""
+ros_texts = st.text(st.characters(blacklist_categories=("Cs",), blacklist_characters="\x00"), max_size=40)
+"""Strings a ROS message can carry: UTF-8 (no lone surrogate) C strings (a NUL would end one)."""
 statuses = st.lists(st.tuples(st.integers(0, 3), ros_texts, ros_texts, ros_texts,
                               st.lists(st.tuples(ros_texts, ros_texts), max_size=4)), max_size=6)
 
