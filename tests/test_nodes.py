@@ -211,3 +211,27 @@ def test_a_recorder_far_behind_the_graph_loses_no_step(context, tmp_path):
         recorder.destroy_node()
         plant.destroy_node()
         rclpy.try_shutdown(context=publishing)
+
+
+def test_the_recorder_registers_a_per_step_topic_when_it_subscribes(context, tmp_path):
+    """As rosbag2 does, before the topic's first message: registering builds its message
+    definition (about 1 ms), which for every per-step topic at step 0 held a real-time run's
+    first periods up."""
+    recorder = RecorderNode(["--ros-args", "-p", f"bag:={tmp_path / 'bag'}"], context)
+    publishing = rclpy.Context()
+    rclpy.init(context=publishing, domain_id=context.get_domain_id())
+    plant = rclpy.create_node("plant", context=publishing)
+    plant.create_publisher(message_class(contract.message_type(contract.CLOCK)), contract.CLOCK, STEP_QOS)
+    executor = EventsExecutor(context=context)
+    executor.add_node(recorder)
+    try:
+        deadline = time.monotonic() + 30.0
+        while recorder.matched_publishers(contract.CLOCK) == 0 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert contract.CLOCK in recorder.bag.connections and recorder.bag.count(contract.CLOCK) == 0
+    finally:
+        recorder.close_bag()
+        executor.shutdown()
+        recorder.destroy_node()
+        plant.destroy_node()
+        rclpy.try_shutdown(context=publishing)
