@@ -3,6 +3,7 @@ what a node declares and subscribes to is what its --help says (one table serves
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import time
 
@@ -182,9 +183,10 @@ def test_the_demand_is_published_and_read_only_with_a_demand_schedule(context, s
         plant.destroy_node()
 
 
-def test_a_recorder_far_behind_the_graph_loses_no_step(context, tmp_path):
-    """The recorder is no part of the lock-step: its executor can fall behind by more steps than
-    STEP_QOS_DEPTH (a starved process) and still writes every message it was sent."""
+@contextlib.contextmanager
+def recorder_with_a_clock(context, tmp_path):
+    """A recorder (its bag in tmp_path) on its own executor, and a /clock publisher of another
+    context matched with it: (recorder, publisher, executor)."""
     recorder = RecorderNode(["--ros-args", "-p", f"bag:={tmp_path / 'bag'}"], context)
     publishing = rclpy.Context()
     rclpy.init(context=publishing, domain_id=context.get_domain_id())
@@ -197,6 +199,19 @@ def test_a_recorder_far_behind_the_graph_loses_no_step(context, tmp_path):
         while (recorder.matched_publishers(contract.CLOCK) == 0 or clock.get_subscription_count() == 0) \
                 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
+        yield recorder, clock, executor
+    finally:
+        recorder.close_bag()
+        executor.shutdown()
+        recorder.destroy_node()
+        plant.destroy_node()
+        rclpy.try_shutdown(context=publishing)
+
+
+def test_a_recorder_far_behind_the_graph_loses_no_step(context, tmp_path):
+    """The recorder is no part of the lock-step: its executor can fall behind by more steps than
+    STEP_QOS_DEPTH (a starved process) and still writes every message it was sent."""
+    with recorder_with_a_clock(context, tmp_path) as (recorder, clock, executor):
         rate, steps = 1000.0, contract.STEP_QOS_DEPTH + 500
         for step in range(steps):  # the recorder's executor takes none meanwhile
             clock.publish(CDR_MESSAGES.clock(step, rate))
@@ -205,33 +220,11 @@ def test_a_recorder_far_behind_the_graph_loses_no_step(context, tmp_path):
         while recorder.bag.count(contract.CLOCK) < steps and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         assert recorder.bag.count(contract.CLOCK) == steps
-    finally:
-        recorder.close_bag()
-        executor.shutdown()
-        recorder.destroy_node()
-        plant.destroy_node()
-        rclpy.try_shutdown(context=publishing)
 
 
 def test_the_recorder_registers_a_per_step_topic_when_it_subscribes(context, tmp_path):
     """As rosbag2 does, before the topic's first message: registering builds its message
     definition (about 1 ms), which for every per-step topic at step 0 held a real-time run's
     first periods up."""
-    recorder = RecorderNode(["--ros-args", "-p", f"bag:={tmp_path / 'bag'}"], context)
-    publishing = rclpy.Context()
-    rclpy.init(context=publishing, domain_id=context.get_domain_id())
-    plant = rclpy.create_node("plant", context=publishing)
-    plant.create_publisher(message_class(contract.message_type(contract.CLOCK)), contract.CLOCK, STEP_QOS)
-    executor = EventsExecutor(context=context)
-    executor.add_node(recorder)
-    try:
-        deadline = time.monotonic() + 30.0
-        while recorder.matched_publishers(contract.CLOCK) == 0 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+    with recorder_with_a_clock(context, tmp_path) as (recorder, _, _):
         assert contract.CLOCK in recorder.bag.connections and recorder.bag.count(contract.CLOCK) == 0
-    finally:
-        recorder.close_bag()
-        executor.shutdown()
-        recorder.destroy_node()
-        plant.destroy_node()
-        rclpy.try_shutdown(context=publishing)
