@@ -424,9 +424,8 @@ def read_status_message(data: bytes, name: str) -> str | None:
     reader.skip_header()
     for _ in range(reader.uint32()):
         reader.offset += 1  # level (byte)
-        found = reader.string() == name
-        if found:
-            return reader.string()
+        if reader.string() == name:
+            return reader.string()  # its message
         reader.skip_string()  # message
         reader.skip_string()  # hardware_id
         for _ in range(2 * reader.uint32()):  # KeyValue: key, value
