@@ -3,34 +3,34 @@
     python -m hhel_bringup.bench [--scenario paper] [--duration S] [--json FILE] [--markdown] [--scaling] [--foxglove]
 
 Runs the scenario (default: the paper's, 15 s, 8 axles, 1 kHz) once per configuration, each as
-its own `python -m hhel_bringup --no-analysis` process, and prints per configuration: wall
-time of the whole command, real-time factor (simulated s / wall s), CPU seconds (every process
-of the run), peak RSS (all its processes together, sampled every 50 ms), steps per second of the
-lock-step and its mean cycle (the plant's lockstep_wall over its steps: from publishing step k
-to publishing k + 1, the plant's integration included) and wall time per step p50 / p99 (from
-publishing step k to its last command). Configurations: reference, composed, processes and
-containers (the default grouping, hhel_bringup.graph), each with and without the recorder. Per
-graph configuration the cross-process hops of a step (hhel_bringup.hops: deliveries to readers in
-another process, sends to other processes, hops one after the other on the lock-step's path) and
-the time it costs beyond composed's per delivery (its mean cycle minus composed's, with the
-same recording, over its deliveries: a net figure, in which a second core's work counts against
-it). Then the floor (hhel_bringup.floor: the same topics, hops
-and message sizes, no algorithm), in the composed layout and, when a containers configuration
-ran, in the containers' grouping (the same processes, so the same cross-process hops), each
-graph configuration's mean cycle over its floor's and the fastest a cycle with the recorder can
-be: composed, the floor's with the recorder plus the reference's step (the messages and the
-computation, one after the other on one thread); containers, the containers' floor with the
-recorder plus half the reference's step (its computation shared perfectly by the two
-processes, which no grouping does: the plant's part of it is on one); then the
-real-time mode (--realtime) of the three graph modes at 1 kHz and 500 Hz: the share of commands that
-missed their period, how often the plant itself was late, the answer time per step and the
-machine's load average when the run began (the others' load counts in real time), beside
-the real-time floor (the floor's graph with its plant on the wall clock, with and without the
-recording subscriber) at the same rates; and
-what the analysis of a recorded run's bag costs (hhel_analysis.timing: reading, record, metrics,
-wall and CPU seconds; the composed + recorder run's bag when it ran); and the batch runner of
-campaigns (hhel_spec.batch.measure_batch: --batch-runs copies of the scenario, each with its own
-sensor seed, stepped together, per stack), as aggregate real-time factor.
+its own `python -m hhel_bringup --no-analysis` process, and prints per configuration: wall time
+of the whole command, real-time factor (simulated s / wall s), CPU seconds (every process of the
+run), peak RSS (all its processes together, sampled every 50 ms, the processes found every
+second), steps per second of the lock-step and its mean cycle (the plant's lockstep_wall over
+its steps: from publishing step k to publishing k + 1, the plant's integration included) and
+wall time per step p50 / p99 (from publishing step k to its last command). Configurations:
+reference, composed, processes and containers (the default grouping, hhel_bringup.graph), each
+with and without the recorder. Per graph configuration the cross-process hops of a step
+(hhel_bringup.hops: deliveries to readers in another process, sends to other processes, hops one
+after the other on the lock-step's path) and the time it costs beyond composed's per delivery
+(its mean cycle minus composed's, with the same recording, over its deliveries: a net figure, in
+which a second core's work counts against it). Then the floor (hhel_bringup.floor: the same
+topics, hops and message sizes, no algorithm), in the composed layout and, when a containers
+configuration ran, in the containers' grouping (the same processes, so the same cross-process
+hops), each graph configuration's mean cycle over its floor's and the fastest a cycle with the
+recorder can be: composed, the floor's with the recorder plus the reference's step (the messages
+and the computation, one after the other on one thread); containers, the containers' floor with
+the recorder plus half the reference's step (its computation shared perfectly by the two
+processes, which no grouping does: the plant's part of it is on one); then the real-time mode
+(--realtime) of the three graph modes at 1 kHz and 500 Hz: the share of commands that missed
+their period, how often the plant itself was late, the answer time per step and the machine's
+load average when the run began (the others' load counts in real time), beside the real-time
+floor (the floor's graph with its plant on the wall clock, with and without the recording
+subscriber) at the same rates; and what the analysis of a recorded run's bag costs
+(hhel_analysis.timing: reading, record, metrics, wall and CPU seconds; the composed + recorder
+run's bag when it ran); and the batch runner of campaigns (hhel_spec.batch.measure_batch:
+--batch-runs copies of the scenario, each with its own sensor seed, stepped together, per
+stack), as aggregate real-time factor.
 --scaling adds the cost per simulated second against the number of axles (1, 2, 4, 8, 16) and
 the control rate (250 Hz ... 4 kHz), composed and reference, on short runs; --foxglove the live
 view's cost (hhel_bringup.foxglove_client.foxglove_overhead: composed, without and with
@@ -82,26 +82,41 @@ CONFIGURATIONS = {
 SCALING_AXLES = (1, 2, 4, 8, 16)
 SCALING_RATES = (250.0, 500.0, 1000.0, 2000.0, 4000.0)
 PAGE = os.sysconf("SC_PAGE_SIZE")
+RSS_SAMPLE_PERIOD = 0.05
+"""[s] between two samples of a run's resident memory."""
+TREE_SCAN_PERIOD = 1.0
+"""[s] between two scans of all of /proc for the run's processes. A scan at every sample takes
+the benchmark about 4 % of a core, taken from the run it measures (docs/performance.md)."""
 
 
-def tree_rss(root: int) -> int:
-    """Resident memory [bytes] of process `root` and all its descendants, now."""
+def descendants(root: int) -> set[int]:
+    """Process `root` and all its descendants, now: one scan of all of /proc (about 2 ms of CPU
+    with 70 processes on this machine)."""
     children: dict[int, list[int]] = {}
-    rss: dict[int, int] = {}
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
             continue
         try:
-            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            children.setdefault(int(fields[1]), []).append(int(entry.name))
-            rss[int(entry.name)] = int((entry / "statm").read_text().split()[1]) * PAGE
+            parent = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
         except (OSError, IndexError, ValueError):
             continue
-    total, stack = 0, [root]
+        children.setdefault(parent, []).append(int(entry.name))
+    found, stack = set(), [root]
     while stack:
         pid = stack.pop()
-        total += rss.get(pid, 0)
+        found.add(pid)
         stack.extend(children.get(pid, []))
+    return found
+
+
+def resident_memory(pids: set[int]) -> int:
+    """Resident memory [bytes] of the processes `pids` together, now (0 for one that has exited)."""
+    total = 0
+    for pid in pids:
+        try:
+            total += int(Path(f"/proc/{pid}/statm").read_text().split()[1]) * PAGE
+        except (OSError, IndexError, ValueError):
+            continue
     return total
 
 
@@ -131,10 +146,12 @@ def measure_run(scenario: Path, mode: str, recorded: bool, out: Path, realtime: 
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    peak = 0
+    peak, tree, scanned = 0, {process.pid}, -TREE_SCAN_PERIOD
     while process.poll() is None:
-        peak = max(peak, tree_rss(process.pid))
-        time.sleep(0.05)
+        if time.perf_counter() - scanned >= TREE_SCAN_PERIOD:
+            tree, scanned = descendants(process.pid), time.perf_counter()
+        peak = max(peak, resident_memory(tree))
+        time.sleep(RSS_SAMPLE_PERIOD)
     wall = time.perf_counter() - started
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if process.returncode != 0:
