@@ -35,6 +35,8 @@ stack), as aggregate real-time factor.
 the control rate (250 Hz ... 4 kHz), composed and reference, on short runs; --foxglove the live
 view's cost (hhel_bringup.foxglove_client.foxglove_overhead: composed, without and with
 --foxglove and a client subscribed to one axle's or every axle's plots).
+Every row of a run also carries the host's pace just before and just after it (host_pace: a
+fixed pure-Python loop's median time), so that a slower host is told from a slower graph.
 No timing is asserted anywhere: this prints figures.
 """
 
@@ -46,6 +48,7 @@ import json
 import os
 import platform
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -82,6 +85,8 @@ CONFIGURATIONS = {
 SCALING_AXLES = (1, 2, 4, 8, 16)
 SCALING_RATES = (250.0, 500.0, 1000.0, 2000.0, 4000.0)
 PAGE = os.sysconf("SC_PAGE_SIZE")
+HOST_PACE_ITERATIONS = 100_000
+"""Iterations of host_pace's loop: 3.5-4 ms on this machine when its host is quiet."""
 RSS_SAMPLE_PERIOD = 0.05
 """[s] between two samples of a run's resident memory."""
 TREE_SCAN_PERIOD = 1.0
@@ -118,6 +123,26 @@ def resident_memory(pids: set[int]) -> int:
         except (OSError, IndexError, ValueError):
             continue
     return total
+
+
+def host_pace(bursts: int = 5, iterations: int = HOST_PACE_ITERATIONS) -> float:
+    """How fast the host runs Python now: the median wall time [ms] of `bursts` runs of the same
+    pure-Python loop. A shared host's pace changes by the minute (this machine's by 2x within an
+    hour), so every run's row carries it, measured just before and just after the run."""
+    times = []
+    for _ in range(bursts):
+        started, total = time.perf_counter(), 0
+        for i in range(iterations):
+            total += i * i
+        times.append(time.perf_counter() - started)
+    return statistics.median(times) * 1e3
+
+
+def paced(measure: Callable[..., dict], *args: Any) -> dict:
+    """`measure(*args)`'s figures, with the host's pace [ms] just before and just after it (host_pace)."""
+    before = host_pace()
+    figures = measure(*args)
+    return {**figures, "host_pace_ms": [before, host_pace()]}
 
 
 def scenario_variant(base: Path, folder: Path, name: str, **changes) -> Path:
@@ -219,7 +244,7 @@ def measure_realtime_floor_run(axles: int, control_rate: float, steps: int, reco
 def table(rows: dict[str, dict], columns: tuple[tuple[str, str, str], ...], markdown: bool = False) -> str:
     """Plain-text (or Markdown) table: one row per entry, columns (key, heading, format)."""
     headings = ["", *(heading for _, heading, _ in columns)]
-    cells = [[name, *(format(row[key], fmt) for key, _, fmt in columns)] for name, row in rows.items()]
+    cells = [[name, *(cell(row[key], fmt) for key, _, fmt in columns)] for name, row in rows.items()]
     if markdown:
         rule = ["---", *["---:"] * len(columns)]
         return "\n".join("| " + " | ".join(line) + " |" for line in [headings, rule, *cells])
@@ -229,13 +254,21 @@ def table(rows: dict[str, dict], columns: tuple[tuple[str, str, str], ...], mark
     return "\n".join([lines[0], "-" * len(lines[0]), *lines[1:]])
 
 
+def cell(value: Any, fmt: str) -> str:
+    """One table cell: `value` formatted, a list's items joined by " / "."""
+    if isinstance(value, list):
+        return " / ".join(format(item, fmt) for item in value)
+    return format(value, fmt)
+
+
 RUN_COLUMNS = (("wall_s", "wall [s]", ".1f"), ("real_time_factor", "RTF", ".3f"), ("cpu_s", "CPU [s]", ".1f"),
                ("peak_rss_mb", "peak RSS [MB]", ".0f"), ("steps_per_s", "steps/s", ".0f"),
                ("cycle_mean_ms", "cycle [ms]", ".3f"), ("step_p50_ms", "step p50 [ms]", ".3f"),
-               ("step_p99_ms", "step p99 [ms]", ".3f"))
+               ("step_p99_ms", "step p99 [ms]", ".3f"), ("host_pace_ms", "host pace [ms]", ".1f"))
 REALTIME_COLUMNS = (("deadline_miss_rate", "commands late", ".2%"), ("plant_overruns", "plant late [periods]", "d"),
                     ("step_p50_ms", "answer p50 [ms]", ".3f"), ("step_p99_ms", "answer p99 [ms]", ".3f"),
-                    ("step_max_ms", "answer max [ms]", ".3f"), ("load_1min", "load (1 min)", ".1f"))
+                    ("step_max_ms", "answer max [ms]", ".3f"), ("load_1min", "load (1 min)", ".1f"),
+                    ("host_pace_ms", "host pace [ms]", ".1f"))
 BATCH_COLUMNS = (("real_time_factor", "RTF (aggregate)", ".1f"), ("wall_s", "wall [s]", ".2f"),
                  ("cpu_s", "CPU [s]", ".2f"), ("run_step_us", "per run-step [us]", ".2f"),
                  ("compile_s", "first call [s]", ".1f"))
@@ -294,7 +327,7 @@ def main(argv: list[str] | None = None) -> int:
         graph_scenario, wiring = configure(str(path), "smes-ablf")
         for name in args.configurations:
             mode, recorded = CONFIGURATIONS[name]
-            results["runs"][name] = measure_run(path, mode, recorded, work / name)
+            results["runs"][name] = paced(measure_run, path, mode, recorded, work / name)
             if mode != "reference":
                 hops = count_hops(graph_scenario, wiring, GraphOptions(mode=mode, record=recorded))
                 results["runs"][name]["hops"] = dataclasses.asdict(hops)
@@ -310,8 +343,8 @@ def main(argv: list[str] | None = None) -> int:
         groups = {(layout, record): grouping(graph_scenario, wiring, layout, record)
                   for layout in layouts for record in (False, True)}
         results["floor"] = {
-            floor_name(layout, record): measure_floor_run(scenario.locomotive.axle_count, scenario.control_rate,
-                                                          steps, record, grouped)
+            floor_name(layout, record): paced(measure_floor_run, scenario.locomotive.axle_count,
+                                              scenario.control_rate, steps, record, grouped)
             for (layout, record), grouped in groups.items()
         }
         for name, run in results["runs"].items():
@@ -327,11 +360,12 @@ def main(argv: list[str] | None = None) -> int:
         for mode in args.realtime_modes:
             for rate in args.realtime_rates:
                 variant = scenario_variant(base, work, "realtime", duration=duration, control_rate=rate)
-                results["realtime"][f"{mode} {rate:g} Hz"] = measure_run(variant, mode, True, work / "realtime", True)
+                results["realtime"][f"{mode} {rate:g} Hz"] = paced(measure_run, variant, mode, True,
+                                                                   work / "realtime", True)
                 print(f"  {mode} in real time at {rate:g} Hz: done", flush=True)
         results["realtime_floor"] = {
-            f"{rate:g} Hz {name}": measure_realtime_floor_run(scenario.locomotive.axle_count, rate,
-                                                              round(duration * rate), record)
+            f"{rate:g} Hz {name}": paced(measure_realtime_floor_run, scenario.locomotive.axle_count, rate,
+                                         round(duration * rate), record)
             for rate in args.realtime_rates for name, record in (("without recorder", False), ("with recorder", True))
         }
         if args.batch_runs > 0:

@@ -16,7 +16,7 @@ from hhel_msgs_py import contract
 from hhel_plant.health import COUNTERS
 
 RUN_FIELDS = {"mode", "recorded", "wall_s", "simulated_s", "real_time_factor", "cpu_s", "peak_rss_mb", "steps_per_s",
-              "cycle_mean_ms", "step_p50_ms", "step_p99_ms", "step_mean_ms"}
+              "cycle_mean_ms", "step_p50_ms", "step_p99_ms", "step_mean_ms", "host_pace_ms"}
 
 
 @pytest.mark.wall_clock
@@ -69,6 +69,10 @@ def test_benchmark_runs_and_writes_every_figure(tmp_path):
     assert figures["batch"]["dac"]["runs"] == 2 and figures["batch"]["dac"]["real_time_factor"] > 0
     assert figures["machine"]["cpus"] >= 1
     assert "floor" in result.stdout and "real time" in result.stdout and "real-time floor" in result.stdout
+    paced = [*figures["runs"].values(), *figures["floor"].values(), *figures["realtime"].values(),
+             *figures["realtime_floor"].values()]  # the host's pace just before and after each row's run
+    assert all(len(row["host_pace_ms"]) == 2 and min(row["host_pace_ms"]) > 0 for row in paced)
+    assert "host pace [ms]" in result.stdout
     assert "| reference |" in result.stdout and "| --- | ---: |" in result.stdout  # --markdown
 
 
