@@ -5,7 +5,8 @@
 --mode composed (default) runs the ROS 2 graph with every node in this process, --mode
 processes one OS process per node, --mode containers the nodes grouped into a few processes
 (component containers, each one executor; --containers N, or --container FQN... per
-container; --alone FQN... in a process each), --mode reference the same cores in-process without ROS.
+container), --mode reference the same cores in-process without ROS; --alone FQN... puts nodes of
+the composed or containers mode in a process each.
 Each records OUT/bag (rosbag2, MCAP; --no-record: no recorder, no bag), checks that every
 published message is in it and analyses it (unless --no-analysis) as `python -m hhel_analysis
 report` would: OUT/timeseries.csv (one row per axle per control step), OUT/metrics.json, the
@@ -94,8 +95,8 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
                           help="one container's nodes (patterns, e.g. /plant /recorder '/axle[1-4]/*'); once per "
                                "container, every node in exactly one (replaces --containers)")
     grouping.add_argument("--alone", nargs="+", default=[], metavar="FQN",
-                          help="nodes (patterns) each in a process of its own beside the containers, as in "
-                               "processes mode: one node to debug, profile or kill")
+                          help="composed or containers mode: nodes (patterns) each in a process of its own "
+                               "beside the rest, as in processes mode: one node to debug, profile or kill")
     faults = parser.add_argument_group("faults and distribution (graph modes)")
     faults.add_argument("--on-fault", choices=FAULT_POLICIES, default="fail-safe",
                         help="an axle that loses its controller: fail-safe torque on it, or stop the run "
@@ -129,8 +130,8 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
         parser.error(f"--containers must be at least 1, got {args.containers}")
     if args.container and args.mode != "containers":
         parser.error("--container needs --mode containers")
-    if args.alone and args.mode != "containers":
-        parser.error("--alone needs --mode containers")
+    if args.alone and args.mode not in ("composed", "containers"):
+        parser.error("--alone needs --mode composed or containers")
     if args.mode == "reference" and (args.nodes or args.peers or args.domain_id is not None):
         parser.error("--nodes, --peers and --domain-id need a graph mode (composed, processes or containers)")
     return args

@@ -1,15 +1,18 @@
 """Start the ROS 2 graph of a run, run the scenario to its end, stop every node, collect the record.
 
 Modes:
-- composed: every node in this process on one EventsExecutor (as a component container would);
-  the recorder too (measured: in its own process it cannot keep up with the graph, and the
-  reliable writers then wait for it);
+- composed: every node in this process on one EventsExecutor (as a component container would),
+  the recorder too (in a process of its own, the sends of every message to it cost the lock-step
+  about what its work here does);
 - processes: one OS process per node (`python -m hhel_plant ...`, as `ros2 launch` would);
 - containers: the nodes grouped into a few OS processes, component containers
   (`python -m hhel_bringup.container`), each running its nodes on one executor: by default two,
   the plant, the recorder and the first half of the axles in one, the other half in the other
   (`containers`: the axles split over N; `container_nodes`: the groups by FQN pattern; `alone`:
   nodes each in a process of its own beside the containers).
+`alone` also puts nodes of the composed mode in processes of their own: the recorder so, as
+`ros2 bag record` runs, halved the late commands in real time on a slow host but raised them
+on a quiet one (docs/performance.md, real time), so it is not the default.
 The recorder (hhel_bringup.recorder) is one of the nodes unless recording is turned off; a
 monitor node in this process follows /hhel/status and /clock. Logs of the node processes go
 to out_dir/logs. Every run reserves its own ROS_DOMAIN_ID (hhel_bringup.isolation) with
@@ -138,8 +141,9 @@ class GraphOptions:
     """Containers mode: each container's nodes as FQN patterns (replacing `containers`); every
     node of the graph in exactly one."""
     alone: tuple[str, ...] = ()
-    """Containers mode: FQN patterns of nodes each run in an OS process of its own, as in processes
-    mode (to debug, profile or kill one node); the others grouped as above."""
+    """Composed and containers modes: FQN patterns of nodes each run in an OS process of its own,
+    as in processes mode (to debug, profile or kill one node); the others composed or grouped as
+    above."""
     fault_policy: str = "fail-safe"
     """Plant parameter fault_policy: fail-safe or stop."""
     command_timeout: float = 2.0
@@ -408,7 +412,7 @@ def run_graph(
     specs = graph_specs(scenario, wiring, axles, options, out_dir / "bag" if options.record else None, monitored=True)
     specs = selected(specs, options.nodes)
     bag = out_dir / "bag" if any(spec.name == "recorder" for spec in specs) else None
-    separate = [] if options.mode == "composed" else processes(specs, options)
+    separate = processes(specs, options)
     reservation = reserve_domain_id()
     interrupt = Interrupt()
     supervisor = bridge = None
@@ -417,7 +421,8 @@ def run_graph(
     try:
         apply_isolation(reservation.domain_id, options.peers)
         reach = f"peers {', '.join(options.peers)}" if options.peers else "localhost only"
-        grouping = f" ({len(separate)} containers)" if options.mode == "containers" else ""
+        grouping = (f" ({len(separate)} containers)" if options.mode == "containers"
+                    else f" ({', '.join(s.fqn for s in separate)} in a process of its own)" if separate else "")
         print(f"graph: {len(specs)} nodes in {options.mode} mode{grouping} on ROS_DOMAIN_ID={reservation.domain_id} "
               f"({reach})", flush=True)
         rclpy.init(context=context, domain_id=reservation.domain_id, signal_handler_options=SignalHandlerOptions.NO)
@@ -426,7 +431,7 @@ def run_graph(
             raise ValueError("--realtime: a consist steps in lock-step with its train node only")
         monitor = MonitorNode(["--ros-args", "-p", f"scenario:={scenario.source}"], context)
         executor.add_node(monitor)
-        composed = specs if options.mode == "composed" else []
+        composed = [spec for spec in specs if spec not in separate] if options.mode == "composed" else []
         nodes = [spec.node_class()(["--ros-args", *spec.ros_args], context) for spec in composed]
         plant_thread = None
         for node in nodes:
@@ -464,11 +469,14 @@ def run_graph(
 
 def processes(specs: list[NodeSpec], options: GraphOptions) -> list[Process]:
     """The OS processes of a graph run outside the orchestrator: one per node (processes mode),
-    or the containers (by `container_nodes`, else the default grouping into `containers`), then
-    a process of its own for each node of `alone`."""
+    or the containers (by `container_nodes`, else the default grouping into `containers`; none in
+    composed mode, whose nodes run in the orchestrator's), then a process of its own for each
+    node of `alone`."""
     if options.mode == "processes":
         return list(specs)
     alone = selected(specs, options.alone, "--alone") if options.alone else []
+    if options.mode == "composed":
+        return alone
     rest = [spec for spec in specs if spec not in alone]
     grouping = (grouped(rest, options.container_nodes) if options.container_nodes
                 else containers(rest, options.containers))

@@ -37,14 +37,14 @@ class Hops:
 
 
 def process_of(scenario: Scenario, wiring: Wiring, options: GraphOptions) -> dict[str, int]:
-    """Node FQN -> index of the OS process it runs in, as `options` (mode, grouping, recording)
-    start the graph (composed: all in process 0)."""
+    """Node FQN -> index of the OS process it runs in, as `options` (mode, grouping, recording,
+    real time) start the graph (composed: process 0 but the nodes apart)."""
     axles = tuple(range(1, scenario.locomotive.axle_count + 1))
     specs = graph_specs(scenario, wiring, axles, options, Path("bag") if options.record else None)
-    if options.mode == "composed":
-        return {spec.fqn: 0 for spec in specs}
-    return {spec.fqn: index for index, process in enumerate(processes(specs, options))
-            for spec in process_specs(process)}
+    first = int(options.mode == "composed")  # the orchestrator's process holds the composed nodes
+    apart = {spec.fqn: index for index, process in enumerate(processes(specs, options), first)
+             for spec in process_specs(process)}
+    return {spec.fqn: apart.get(spec.fqn, 0) for spec in specs}
 
 
 def count_hops(scenario: Scenario, wiring: Wiring, options: GraphOptions) -> Hops:

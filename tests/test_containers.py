@@ -56,6 +56,18 @@ def test_containers_graph_equals_the_reference_bag_included(tmp_path, grouping, 
     assert {log.name for log in (tmp_path / "run" / "logs").iterdir()} == logs  # one log per container
 
 
+def test_composed_graph_with_its_recorder_alone_equals_the_reference_bag_included(tmp_path):
+    scenario = shortened_scenario("paper", tmp_path / "short.yaml", 1.0, {"axle_count": AXLES})
+    run = start_run(tmp_path / "run", "--scenario", str(scenario), "--alone", "/recorder", "--no-analysis")
+    out, err = run.communicate(timeout=600)
+    assert run.returncode == 0, err
+    assert "composed mode (/recorder in a process of its own)" in out and "every published message is in the bag" in out
+    reference_bag = tmp_path / "reference"
+    run_reference_bag(load_scenario(str(scenario)), "smes-ablf", "ntsmo", reference_bag)
+    assert_same_messages(tmp_path / "run" / "bag", reference_bag)
+    assert [log.name for log in (tmp_path / "run" / "logs").iterdir()] == ["recorder.log"]
+
+
 KILL_AT = 0.6  # s of sim time
 
 
@@ -139,6 +151,13 @@ def test_nodes_alone_run_in_a_process_each_beside_the_containers():
         graph.processes(specs, graph.GraphOptions(mode="containers", alone=("/axle9/seeker",)))
 
 
+def test_composed_nodes_alone_run_in_a_process_each():
+    specs = specs_of(2)
+    assert graph.processes(specs, graph.GraphOptions()) == []  # composed: every node in the orchestrator's
+    alone = graph.processes(specs, graph.GraphOptions(alone=("/recorder", "/axle2/observer")))
+    assert [graph.process_label(p) for p in alone] == ["/recorder", "/axle2/observer"]
+
+
 def test_a_containers_command_line_gives_each_node_its_own_arguments():
     container = graph.containers(specs_of(1, record=False), 1)[0]
     command = container.command()
@@ -181,11 +200,15 @@ def test_cross_process_hops_follow_the_grouping():
     alone = graph.GraphOptions(mode="containers", container_nodes=(("/plant", "/axle*"), ("/recorder",)))
     assert count_hops(scenario, wiring, alone).lockstep == 0  # nothing waits for the recorder
     assert count_hops(scenario, wiring, graph.GraphOptions(mode="processes")).lockstep == 4
+    edges = contract.topology(wiring, tuple(range(1, 9)), True)
+    recorded = sum(contract.RECORDER in edge.subscribers for edge in edges)
+    recorder_apart = count_hops(scenario, wiring, graph.GraphOptions(alone=("/recorder",)))  # composed
+    assert recorder_apart == Hops(recorded, recorded, 0) and recorded > 8 * 4
 
 
 @pytest.mark.parametrize("arguments,message", [
     (["--container", "/plant"], "--container needs --mode containers"),
-    (["--alone", "/plant"], "--alone needs --mode containers"),
+    (["--mode", "processes", "--alone", "/plant"], "--alone needs --mode composed or containers"),
     (["--mode", "containers", "--containers", "0"], "--containers must be at least 1, got 0"),
     (["--mode", "composed", "--respawn"], "--respawn needs --mode processes or containers"),
 ])
