@@ -86,7 +86,7 @@ SCALING_AXLES = (1, 2, 4, 8, 16)
 SCALING_RATES = (250.0, 500.0, 1000.0, 2000.0, 4000.0)
 PAGE = os.sysconf("SC_PAGE_SIZE")
 HOST_PACE_ITERATIONS = 100_000
-"""Iterations of host_pace's loop: 3.5-4 ms on this machine when its host is quiet."""
+"""Iterations of host_pace's loop: 2.5-4 ms on this machine when its host is quiet."""
 RSS_SAMPLE_PERIOD = 0.05
 """[s] between two samples of a run's resident memory."""
 TREE_SCAN_PERIOD = 1.0
