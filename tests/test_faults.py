@@ -30,16 +30,19 @@ AXLES = 4
 """Axles of the runs: four are enough to show a fault staying on its own axle."""
 
 
-RESPAWNED_DURATION = 4.0
+RESPAWNED_DURATION = 6.0
 """[s] Sim time of a run whose killed node is respawned: it must be back, and its axle handed back,
-before the end. The rest of the graph in containers runs faster than one process per node, and
-the 1.5 s after the kill of a 3 s run were once too few for a new process to start and join."""
+before the end. That takes the new process 2.5-3 s of wall time (about 1.1 s to start, then its
+readiness), and the rest of the graph does not wait for it: on a host at full pace the 2.5 s
+after the kill of a 4 s run (once 1.5 s of a 3 s run) went by in 2.5 s of wall time, too few."""
 
 
 def run_killing(tmp_path, module: str, namespace: str, *args: str, duration: float = 3.0, analysed: bool = False):
-    """A paper run of `duration` [s] with AXLES axles, node `module` of `namespace` alone in its
-    process and SIGKILLed at KILL_AT: exit code, stdout, stderr, the scenario's path."""
-    scenario = shortened_scenario("paper", tmp_path / "short.yaml", duration, {"axle_count": AXLES})
+    """A paper run of `duration` [s] with AXLES axles on dry rail throughout (the paper's first
+    5 s), node `module` of `namespace` alone in its process and SIGKILLed at KILL_AT: exit code,
+    stdout, stderr, the scenario's path."""
+    scenario = shortened_scenario("paper", tmp_path / "short.yaml", duration, {"axle_count": AXLES},
+                                  surfaces={0.0: "dry"})
     return *run_with_kill(tmp_path / "run", scenario, module, namespace, KILL_AT, *args, analysed=analysed), scenario
 
 
