@@ -38,7 +38,7 @@ class Hops:
 
 def process_of(scenario: Scenario, wiring: Wiring, options: GraphOptions) -> dict[str, int]:
     """Node FQN -> index of the OS process it runs in, as `options` (mode, grouping, recording,
-    real time) start the graph (composed: process 0 but the nodes apart)."""
+    alone) start the graph (composed: process 0 but the nodes alone)."""
     axles = tuple(range(1, scenario.locomotive.axle_count + 1))
     specs = graph_specs(scenario, wiring, axles, options, Path("bag") if options.record else None)
     first = int(options.mode == "composed")  # the orchestrator's process holds the composed nodes
