@@ -228,13 +228,16 @@ def load_run(path: Path, bulk: bool = True) -> LoadedRun:
     rosbags; otherwise all of them deserialized by rosbags."""
     path = Path(path)
     summary = bag_summary(path)
-    locomotives = len({contract.split_locomotive(t)[0] for t in summary.topics if t.endswith("/" + contract.TRUTH)})
-    first = contract.axle_topic(1, contract.TRUTH, 1 if locomotives > 1 else None)
+    locomotives = sum(1 for t in summary.topics if contract.split_locomotive(t)[1] == contract.TRUTH)
+    first = contract.in_locomotive(contract.TRUTH, 1 if locomotives > 1 else None)
     missing = [t for t in (contract.SCENARIO, first) if t not in summary.topics]
+    if missing and any(t.endswith("/axle1/truth") for t in summary.topics):
+        raise BagError(f"{path}: recorded by an older hhel, with the truth per axle (/axleN/truth); this "
+                       f"version reads {contract.TRUTH} (one per locomotive): run its scenario again")
     if missing:
         found = ", ".join(summary.topics) or "no topics"
         raise BagError(f"{path}: not an hhel run: no {', '.join(missing)} (found {found})")
-    axles = sum(1 for topic in summary.topics if topic.endswith("/" + contract.TRUTH)) // locomotives
+    axles = sum(1 for topic in summary.topics if topic.endswith("/" + contract.MOTOR_STATE)) // locomotives
     topics = set(record_topics(axles, locomotives)) & set(summary.topics)
     reader = _open(path, summary)
     typestore = reader.typestore  # the bag's own message definitions, as AnyReader.deserialize uses them

@@ -211,34 +211,41 @@ class FieldWalk:
         self.fits &= (self.lengths >= self.offset) & (self.lengths <= self.offset + 3)
 
 
-def decode_truth(payloads: Payloads, axle: int, control_rate: float, deserialize: Deserialize) -> TopicMessages:
-    """/axleN/truth as cdr.CdrBuilder.truth writes it; the others deserialized and read."""
+def decode_truth(payloads: Payloads, axles: int, control_rate: float, deserialize: Deserialize
+                 ) -> list[TopicMessages]:
+    """/locomotive/truth as cdr.CdrBuilder.truth writes it, as one TopicMessages per axle (its
+    status's values and surface); the other messages deserialized (once) and read per axle."""
     walk = FieldWalk(payloads)
     stamps = walk.advance(8)
     walk.expect_text("")
-    walk.expect_uint32(1)
-    walk.advance(1)  # level
-    walk.expect_text(f"axle{axle}/truth")
-    walk.names()  # message
-    walk.expect_text(contract.joint_name(axle))
-    walk.expect_uint32(len(contract.TRUTH_FIELDS) + 1)
-    values = []
-    for key in contract.TRUTH_FIELDS:
-        walk.expect_text(key)
-        values.append(walk.floats())
-    walk.expect_text("surface")
-    surfaces = walk.names()
+    walk.expect_uint32(axles)
+    statuses = []
+    for axle in range(1, axles + 1):
+        walk.advance(1)  # level
+        walk.expect_text(contract.truth_status_name(axle))
+        walk.names()  # message
+        walk.expect_text(contract.joint_name(axle))
+        walk.expect_uint32(len(contract.TRUTH_FIELDS) + 1)
+        values = []
+        for key in contract.TRUTH_FIELDS:
+            walk.expect_text(key)
+            values.append(walk.floats())
+        walk.expect_text("surface")
+        statuses.append((np.column_stack(values), walk.names()))
     walk.end()
-    fits = walk.fits[:, None]
-    decoded = TopicMessages(np.where(walk.fits, steps_of_stamps(stamps, control_rate), 0),
-                            np.where(fits, np.column_stack(values), np.nan), read_truth,
-                            surfaces=np.where(walk.fits, surfaces, ""))
-    return _with_others(decoded, payloads, walk.fits, control_rate, deserialize)
+    fits, steps = walk.fits, np.where(walk.fits, steps_of_stamps(stamps, control_rate), 0)
+    decoded = [TopicMessages(steps, np.where(fits[:, None], values, np.nan), functools.partial(read_truth, axle=axle),
+                             surfaces=np.where(fits, surfaces, ""))
+               for axle, (values, surfaces) in enumerate(statuses, start=1)]
+    _with_others(decoded[0], payloads, fits, control_rate, deserialize)
+    for topic in decoded[1:]:
+        topic.others = decoded[0].others  # the same messages (and steps), read for another axle
+    return decoded
 
 
-def read_truth(message) -> tuple:
-    """TRUTH_FIELDS values, then the surface, of a deserialized /axleN/truth."""
-    values, surface = contract.read_truth(message)
+def read_truth(message, axle: int) -> tuple:
+    """TRUTH_FIELDS values, then the surface, of axle N's status in a deserialized /locomotive/truth."""
+    values, surface = contract.read_truth(message)[axle]
     return (*(values[key] for key in contract.TRUTH_FIELDS), surface)
 
 
@@ -249,7 +256,8 @@ def empty(count: int) -> TopicMessages:
 
 def decode_topics(payloads: dict[str, Payloads], scenario: Scenario, deserialize: Deserialize
                   ) -> dict[str, TopicMessages]:
-    """Every per-step topic of the record, decoded (the empty ones included)."""
+    """Every per-step topic of the record, decoded (the empty ones included); a truth topic as
+    one entry per axle (truth_key)."""
     rate = scenario.control_rate
     decoded = {}
     for number in contract.locomotives(scenario.locomotive_count):
@@ -261,13 +269,19 @@ def decode_topics(payloads: dict[str, Payloads], scenario: Scenario, deserialize
             fixed[topic[contract.TORQUE_CMD]] = (cdr.torque_command_layout(axle), read_torque_command)
             fixed[topic[contract.MU_HAT]] = fixed[topic[contract.CREEP_REF]] = (cdr.vector_layout(),
                                                                                 contract.read_vector)
-            truth = topic[contract.TRUTH]
-            decoded[truth] = decode_truth(payloads[truth], axle, rate, deserialize) if truth in payloads \
-                else empty(len(contract.TRUTH_FIELDS))
+        truth, axles = contract.in_locomotive(contract.TRUTH, number), scenario.locomotive.axle_count
+        statuses = decode_truth(payloads[truth], axles, rate, deserialize) if truth in payloads \
+            else [empty(len(contract.TRUTH_FIELDS))] * axles
+        decoded.update({truth_key(truth, axle): status for axle, status in enumerate(statuses, start=1)})
         for name, (layout, read) in fixed.items():
             decoded[name] = decode_fixed(payloads[name], layout, read, rate, deserialize) if name in payloads \
                 else empty(len(layout.offsets))
     return decoded
+
+
+def truth_key(topic: str, axle: int) -> str:
+    """decode_topics' key of axle N's status in the truth `topic` (one TopicMessages per axle)."""
+    return f"{topic}#{contract.truth_status_name(axle)}"
 
 
 def read_odometry(message) -> tuple[float, float]:
@@ -287,12 +301,12 @@ def read_torque_command(message) -> tuple[float]:
 
 def record_from_payloads(payloads: dict[str, Payloads], scenario: Scenario, deserialize: Deserialize) -> RunRecord:
     """from_messages.record_from_messages of the same messages: rows for the steps up to the
-    first whose truth is missing on some axle, at most the scenario's step count; a message not
+    first whose truth is missing on some locomotive, at most the scenario's step count; a message not
     of its layout is read only where from_messages reads it."""
     topics = decode_topics(payloads, scenario, deserialize)
     numbers = contract.locomotives(scenario.locomotive_count)
     columns = [(n, a) for n in numbers for a in range(1, scenario.locomotive.axle_count + 1)]
-    truth = [topics[contract.axle_topic(a, contract.TRUTH, n)] for n, a in columns]
+    truth = [topics[truth_key(contract.in_locomotive(contract.TRUTH, n), a)] for n, a in columns]
     k = np.arange(scenario.step_count)
     truth_rows = [t.rows(k) for t in truth]
     steps = min(int(np.argmax(rows < 0)) if np.any(rows < 0) else len(k) for rows in truth_rows)

@@ -16,7 +16,7 @@ from hhel_msgs_py import contract
 from hhel_spec.record import RunRecord
 from hhel_spec.scenario import Scenario
 
-PER_AXLE = (contract.MOTOR_STATE, contract.TRUTH, contract.MU_HAT, contract.CREEP_REF, contract.TORQUE_CMD)
+PER_AXLE = (contract.MOTOR_STATE, contract.MU_HAT, contract.CREEP_REF, contract.TORQUE_CMD)
 
 
 def record_topics(axles: int, locomotive_count: int = 1) -> list[str]:
@@ -24,7 +24,7 @@ def record_topics(axles: int, locomotive_count: int = 1) -> list[str]:
     locomotive."""
     topics = [contract.SCENARIO]
     for number in contract.locomotives(locomotive_count):
-        topics += [contract.in_locomotive(t, number) for t in (contract.ODOMETRY, contract.VELOCITY)]
+        topics += [contract.in_locomotive(t, number) for t in (contract.ODOMETRY, contract.VELOCITY, contract.TRUTH)]
         topics += [contract.axle_topic(a, t, number) for a in range(1, axles + 1) for t in PER_AXLE]
     return topics
 
@@ -46,8 +46,9 @@ def contiguous_steps(by_step_messages: dict[int, object]) -> int:
 
 
 def record_from_messages(messages: dict[str, list], scenario: Scenario) -> RunRecord:
-    """Rows for the steps up to the first whose truth is missing on some axle (a message lost,
-    as a recorder on a starved real-time run loses them), at most the scenario's step count."""
+    """Rows for the steps up to the first whose truth is missing on some locomotive (a message
+    lost, as a recorder on a starved real-time run loses them), at most the scenario's step count.
+    KeyError if a truth lacks the status of one of the scenario's axles."""
     rate = scenario.control_rate
     per_locomotive = scenario.locomotive.axle_count
     numbers = contract.locomotives(scenario.locomotive_count)
@@ -55,8 +56,9 @@ def record_from_messages(messages: dict[str, list], scenario: Scenario) -> RunRe
     speed_ratio = scenario.locomotive.speed_per_motor_speed
     get = {topic: by_step(found, rate) for topic, found in messages.items() if not contract.is_latched(topic)}
     empty: dict = {}
-    truth = [get.get(contract.axle_topic(a, contract.TRUTH, n), empty) for n, a in columns]
-    steps = min(scenario.step_count, min(contiguous_steps(t) for t in truth))
+    truth = {n: get.get(contract.in_locomotive(contract.TRUTH, n), empty) for n in numbers}
+    steps = min(scenario.step_count, min(contiguous_steps(t) for t in truth.values()))
+    truth_read = {n: [contract.read_truth(truth[n][k]) for k in range(steps)] for n in numbers}
     record = RunRecord.empty(steps, len(columns))
     odometry = get.get(contract.in_locomotive(contract.ODOMETRY, numbers[0]), empty)
     for i, (number, axle) in enumerate(columns):
@@ -66,7 +68,7 @@ def record_from_messages(messages: dict[str, list], scenario: Scenario) -> RunRe
         creep_ref = get.get(contract.axle_topic(axle, contract.CREEP_REF, number), empty)
         command = get.get(contract.axle_topic(axle, contract.TORQUE_CMD, number), empty)
         for k in range(steps):
-            values, surface = contract.read_truth(truth[i][k])
+            values, surface = truth_read[number][k][axle]
             record.surface[k, i] = surface
             for name in ("omega_m", "mu", "creep_speed", "load_torque", "mu_max", "v_opt"):
                 getattr(record, name)[k, i] = values[name]

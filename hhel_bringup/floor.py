@@ -2,7 +2,7 @@
 
 Same process layout as the composed graph (one rclpy context, one EventsExecutor), same topics,
 QoS, message sizes and hop count per step: the plant publishes /clock, the locomotive topics
-and per axle motor_state and truth; each axle's observer forwards motor_state -> mu_hat, its
+(/locomotive/truth among them) and per axle motor_state; each axle's observer forwards motor_state -> mu_hat, its
 seeker mu_hat -> creep_ref, its controller joins the five inputs of the step and sends
 torque_cmd; the plant takes the next step once every torque_cmd is in. An optional raw
 subscriber stands for the recorder (it receives everything and writes nothing). The bytes are
@@ -54,7 +54,6 @@ from hhel_msgs_py.node import REALTIME_STEP_QOS, STEP_QOS, catch_stop_signals
 from hhel_spec.registry import registry
 
 _STAMP = struct.Struct("<iI")
-TRUTH_SAMPLE = dict.fromkeys(contract.TRUTH_FIELDS, 0.123456789012345)
 
 
 def restamped(template: bytes, step: int, control_rate: float) -> bytes:
@@ -92,8 +91,8 @@ class FloorGraph:
         for axle in range(1, axles + 1):
             self.templates[contract.axle_topic(axle, contract.MOTOR_STATE)] = CDR_MESSAGES.motor_state(
                 axle, 0, control_rate, 50.0, 1000.0)
-            self.templates[contract.axle_topic(axle, contract.TRUTH)] = CDR_MESSAGES.truth(
-                axle, 0, control_rate, TRUTH_SAMPLE, "dry")
+        values = dict.fromkeys(contract.TRUTH_FIELDS, (0.123456789012345,) * axles)  # reprs as long as usual
+        self.templates[contract.TRUTH] = CDR_MESSAGES.truth(0, control_rate, values, ("dry",) * axles)
         self.record = record
         self.nodes: list[Node] = []
         self.publishers = {}

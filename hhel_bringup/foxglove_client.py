@@ -111,9 +111,10 @@ class FoxgloveClient:
 
 
 LIVE_VIEWS = {
-    "one axle's plots": [f"/axle1/{topic}" for topic in ("mu_hat", "truth", "creep_ref", "motor_state", "torque_cmd")],
-    "every axle's plots": [f"/axle{axle}/{topic}" for axle in range(1, 9)
-                           for topic in ("mu_hat", "truth", "creep_ref", "motor_state", "torque_cmd")],
+    "one axle's plots": ["/locomotive/truth"] + [f"/axle1/{topic}" for topic in ("mu_hat", "creep_ref", "motor_state",
+                                                                                 "torque_cmd")],
+    "every axle's plots": ["/locomotive/truth"] + [f"/axle{axle}/{topic}" for axle in range(1, 9)
+                                                   for topic in ("mu_hat", "creep_ref", "motor_state", "torque_cmd")],
 }
 """What a client subscribes to: one tab of docs/foxglove/hhel.json open, or all eight (with /clock)."""
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import functools
 import struct
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from hhel_msgs_py.contract import (
@@ -25,6 +25,7 @@ from hhel_msgs_py.contract import (
     joint_name,
     sander_joint_name,
     stamp_of_step,
+    truth_status_name,
 )
 from hhel_msgs_py.convert import DIAGNOSTIC_OK, FRAME, ODOMETRY_FRAME, AxleDiagnostic
 
@@ -157,17 +158,25 @@ def _counted_string(text: str) -> bytes:
 
 
 @functools.cache
-def _truth_layout(axle: int, surface: str) -> tuple[bytes, tuple[bytes, ...], tuple[bytes, bytes]]:
-    """The parts of axle N's /axleN/truth on `surface` that do not change from step to step: the
-    bytes before its first key (a zero stamp, its one status, the pair count), each
-    TRUTH_FIELDS key as a counted string, and the last pair ("surface", surface)'s two."""
+def _truth_head(axles: int) -> bytes:
+    """/locomotive/truth's bytes before its first status: a zero stamp, the empty frame_id and
+    the status count."""
     writer = CdrWriter()
     writer.header(0, 1.0)
-    writer.uint32(1)
-    writer.status(DIAGNOSTIC_OK, f"axle{axle}/truth", surface, joint_name(axle), ())
-    head = bytearray(writer.bytes())
-    head[-4:] = _UINT32.pack(len(TRUTH_FIELDS) + 1)
-    return (bytes(head), tuple(_counted_string(key) for key in TRUTH_FIELDS),
+    writer.uint32(axles)
+    return writer.bytes()
+
+
+@functools.cache
+def _truth_status(axle: int, surface: str) -> tuple[bytes, tuple[bytes, ...], tuple[bytes, ...], tuple[bytes, ...]]:
+    """The parts of axle N's status in /locomotive/truth on `surface` that do not change from
+    step to step: its level byte, then (each to be aligned to 4 bytes) the texts before its
+    first pair (name, message, hardware_id, pair count), each TRUTH_FIELDS key, and the last
+    pair ("surface", surface)."""
+    return (bytes((DIAGNOSTIC_OK,)),
+            (_counted_string(truth_status_name(axle)), _counted_string(surface), _counted_string(joint_name(axle)),
+             _UINT32.pack(len(TRUTH_FIELDS) + 1)),
+            tuple(_counted_string(key) for key in TRUTH_FIELDS),
             (_counted_string("surface"), _counted_string(surface)))
 
 
@@ -242,19 +251,24 @@ class CdrBuilder:
         writer.uint32(0)
         return writer.bytes()
 
-    def truth(self, axle: int, step: int, control_rate: float, values: dict[str, float], surface: str) -> bytes:
-        """/axleN/truth: TRUTH_FIELDS (repr, exact) and the surface name. Written as
-        CdrWriter.status would, from the parts that stay the same while the surface does
-        (_truth_layout): eight per step, the plant's costliest message."""
-        head, keys, surface_pair = _truth_layout(axle, surface)
+    def truth(self, step: int, control_rate: float, values: Mapping[str, Sequence[float]],
+              surfaces: Sequence[str]) -> bytes:
+        """/locomotive/truth: per axle (surfaces[i] is axle i + 1's) its TRUTH_FIELDS (values[key][i],
+        repr, exact) and its surface. Written as CdrWriter.status would write each status, from
+        the parts that stay the same while the surface does (_truth_head, _truth_status)."""
+        head = _truth_head(len(surfaces))
         parts = [head[:4], _STAMP.pack(*stamp_of_step(step, control_rate)), head[12:]]
         at = len(head)
-        pairs = [text for key, field in zip(keys, TRUTH_FIELDS)
-                 for text in (key, _counted_string(repr(float(values[field]))))]
-        for text in (*pairs, *surface_pair):
-            padding = _PADDING[at % 4]
-            parts += (padding, text)
-            at += len(padding) + len(text)
+        columns = [[repr(float(value)) for value in values[key]] for key in TRUTH_FIELDS]
+        for i, surface in enumerate(surfaces):
+            level, before, keys, surface_pair = _truth_status(i + 1, surface)
+            parts.append(level)
+            at += 1
+            pairs = [text for key, column in zip(keys, columns) for text in (key, _counted_string(column[i]))]
+            for text in (*before, *pairs, *surface_pair):
+                padding = _PADDING[at % 4]
+                parts += (padding, text)
+                at += len(padding) + len(text)
         return b"".join(parts)
 
     def diagnostics(self, step: int, control_rate: float, axles: Sequence[AxleDiagnostic],

@@ -11,8 +11,8 @@ header (stamp_of_step / step_of_stamp), so the lock-step and the bags are exact.
 | /locomotive/acceleration | geometry_msgs/msg/AccelStamped | accel.linear.x = dv_t/dt [m/s^2] | plant |
 | /locomotive/demand | geometry_msgs/msg/Vector3Stamped | vector.x = d, the driver's demand over [t_k, t_{k+1}]: +1 full traction, -1 full electric brake [-] | plant |
 | /locomotive/odometry | nav_msgs/msg/Odometry | true pose.pose.position.x = distance [m], twist.twist.linear.x = v_t [m/s] | plant |
+| /locomotive/truth | diagnostic_msgs/msg/DiagnosticArray | one status per axle, in axle order, named axleN/truth (hardware_id axleN_motor, message the surface), values: mu [-], creep_speed [m/s], load_torque [N m], omega_m [rad/s], mu_max [-], v_opt [m/s], surface | plant |
 | /axleN/motor_state | sensor_msgs/msg/JointState | name [axleN_motor], velocity = omega_m [rad/s], effort = T_m applied over [t_{k-1}, t_k] [N m] | plant |
-| /axleN/truth | diagnostic_msgs/msg/DiagnosticArray | one status, values: mu [-], creep_speed [m/s], load_torque [N m], omega_m [rad/s], mu_max [-], v_opt [m/s], surface | plant |
 | /axleN/mu_hat | geometry_msgs/msg/Vector3Stamped | vector.x = mu_hat [-], vector.y = T_L hat [N m] | observer |
 | /axleN/creep_ref | geometry_msgs/msg/Vector3Stamped | vector.x = v_s* [m/s], vector.y = dv_s*/dt [m/s^2] | seeker |
 | /axleN/torque_cmd | sensor_msgs/msg/JointState | name [axleN_motor], effort = T_m* [N m] | controller |
@@ -25,7 +25,10 @@ header (stamp_of_step / step_of_stamp), so the lock-step and the bags are exact.
 | /hhel/timing | std_msgs/msg/String | YAML step_seconds {p50, p99, max, mean} of the plant's lock-step, lockstep_wall (s from step 0 to the end), the refused commands per axle, with sanders sand_commands {rejected_commands, ignored_commands, late_commands}, once at the end (transient local) | plant |
 | /hhel/published | std_msgs/msg/String | YAML {node, topics: {topic: messages published}}, once at shutdown (transient local) | every node |
 
-/axleN/truth is for analysis and recording only: no controller or observer subscribes to it.
+/locomotive/truth is for analysis and recording only: no controller or observer subscribes to it.
+It is one message per step for the whole locomotive, not one per axle, because only the recorder
+reads it: eight per-axle messages cost the plant eight publishes and the recorder eight
+deliveries a step (measured: about 8 % of a composed run's step, docs/performance.md).
 The per-axle signals between nodes (hhel_core.signals) map to these topics (SIGNAL_TOPICS); who
 publishes and who subscribes each follows from the stack's wiring (topology). /locomotive/demand
 is in the graph only when the scenario has a demand schedule: otherwise d = +1 throughout, a
@@ -81,6 +84,7 @@ VELOCITY = "/locomotive/velocity"
 ACCELERATION = "/locomotive/acceleration"
 DEMAND = "/locomotive/demand"
 ODOMETRY = "/locomotive/odometry"
+TRUTH = "/locomotive/truth"
 DIAGNOSTICS = "/diagnostics"
 SCENARIO = "/hhel/scenario"
 STATUS = "/hhel/status"
@@ -96,7 +100,6 @@ SAND_CMD = "/locomotive/sand_cmd"
 """The sander's command (scenarios with sanders only)."""
 
 MOTOR_STATE = "motor_state"
-TRUTH = "truth"
 MU_HAT = "mu_hat"
 CREEP_REF = "creep_ref"
 TORQUE_CMD = "torque_cmd"
@@ -107,6 +110,7 @@ MESSAGE_TYPES = {
     ACCELERATION: "geometry_msgs/msg/AccelStamped",
     DEMAND: "geometry_msgs/msg/Vector3Stamped",
     ODOMETRY: "nav_msgs/msg/Odometry",
+    TRUTH: "diagnostic_msgs/msg/DiagnosticArray",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
     SCENARIO: "std_msgs/msg/String",
     STATUS: "std_msgs/msg/String",
@@ -117,7 +121,6 @@ MESSAGE_TYPES = {
     TRAIN_ACCELERATION: "geometry_msgs/msg/AccelStamped",
     TRACTION: "geometry_msgs/msg/WrenchStamped",
     MOTOR_STATE: "sensor_msgs/msg/JointState",
-    TRUTH: "diagnostic_msgs/msg/DiagnosticArray",
     MU_HAT: "geometry_msgs/msg/Vector3Stamped",
     CREEP_REF: "geometry_msgs/msg/Vector3Stamped",
     TORQUE_CMD: "sensor_msgs/msg/JointState",
@@ -151,7 +154,7 @@ def is_latched(topic: str) -> bool:
     return topic in LATCHED_TOPICS or split_locomotive(topic)[1] in (STATUS, TIMING)
 
 
-LOCOMOTIVE_TOPICS = (VELOCITY, ACCELERATION, DEMAND, ODOMETRY, TRACTION, DIAGNOSTICS, SAND_CMD)
+LOCOMOTIVE_TOPICS = (VELOCITY, ACCELERATION, DEMAND, ODOMETRY, TRUTH, TRACTION, DIAGNOSTICS, SAND_CMD)
 """A locomotive's own absolute topics besides its axles': under /locoN in a consist."""
 
 
@@ -175,7 +178,7 @@ torque law to it: the axle's seeker and controller keep their algorithms at the 
 meanwhile, so control resumes from a cold start."""
 
 TRUTH_FIELDS = ("mu", "creep_speed", "load_torque", "omega_m", "mu_max", "v_opt")
-"""Numeric values of /axleN/truth, in order, each written with repr() (exact round trip)."""
+"""Numeric values of an axle's status in /locomotive/truth, in order, each written with repr() (exact round trip)."""
 
 PLANT = "/plant"
 RECORDER = "/recorder"
@@ -422,11 +425,11 @@ def _locomotive_topology(wiring: Wiring, axles: tuple[int, ...], recorder: tuple
         return tuple(node(a, role) for a in axles_reading for role in wiring.consumers.get(signal, ()))
 
     edges = [Edge(in_locomotive(ODOMETRY, locomotive), plant, recorder),
+             Edge(in_locomotive(TRUTH, locomotive), plant, recorder),
              Edge(in_locomotive(DIAGNOSTICS, locomotive), plant, recorder)]
     for signal in locomotive_signals(wiring):
         edges.append(Edge(in_locomotive(signal_topic(signal), locomotive), plant, readers(signal, axles) + recorder))
     for axle in axles:
-        edges.append(Edge(axle_topic(axle, TRUTH, locomotive), plant, recorder))
         for signal, producer in wiring.producers.items():
             if signal_topic(signal).startswith("/"):
                 continue
@@ -503,7 +506,18 @@ def read_vector(message) -> tuple[float, float]:
     return float(message.vector.x), float(message.vector.y)
 
 
-def read_truth(message) -> tuple[dict[str, float], str]:
-    """/axleN/truth -> (TRUTH_FIELDS values, surface name)."""
-    values = {kv.key: kv.value for kv in message.status[0].values}
-    return {key: float(values[key]) for key in TRUTH_FIELDS}, values["surface"]
+def truth_status_name(axle: int) -> str:
+    """Name of axle N's status in /locomotive/truth."""
+    return f"axle{axle}/truth"
+
+
+def read_truth(message) -> dict[int, tuple[dict[str, float], str]]:
+    """/locomotive/truth -> {axle N: (TRUTH_FIELDS values, surface name)}, for each status named
+    truth_status_name(N) (another status is not an axle's truth and is left out)."""
+    axles = {}
+    for status in message.status:
+        name = status.name
+        if name.startswith("axle") and name.endswith("/truth") and name[4:-6].isdigit():
+            values = {kv.key: kv.value for kv in status.values}
+            axles[int(name[4:-6])] = {key: float(values[key]) for key in TRUTH_FIELDS}, values["surface"]
+    return axles

@@ -11,7 +11,7 @@ This module imports no ROS and no message package.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -22,6 +22,7 @@ from hhel_msgs_py.contract import (
     joint_name,
     sander_joint_name,
     stamp_of_step,
+    truth_status_name,
 )
 
 FRAME = "base_link"
@@ -142,14 +143,18 @@ class MessageBuilder:
         """diagnostic_msgs/KeyValue list."""
         return [self.make("diagnostic_msgs/msg/KeyValue", key=key, value=value) for key, value in pairs]
 
-    def truth(self, axle: int, step: int, control_rate: float, values: dict[str, float], surface: str) -> Any:
-        """/axleN/truth: TRUTH_FIELDS (repr, exact) and the surface name."""
-        pairs = [(key, repr(float(values[key]))) for key in TRUTH_FIELDS] + [("surface", surface)]
-        status = self.make(
-            "diagnostic_msgs/msg/DiagnosticStatus", level=self.factory.byte(DIAGNOSTIC_OK), name=f"axle{axle}/truth",
-            hardware_id=joint_name(axle), message=surface, values=self.key_values(pairs),
-        )
-        return self.make("diagnostic_msgs/msg/DiagnosticArray", header=self.header(step, control_rate), status=[status])
+    def truth(self, step: int, control_rate: float, values: Mapping[str, Sequence[float]],
+              surfaces: Sequence[str]) -> Any:
+        """/locomotive/truth: per axle (surfaces[i] is axle i + 1's) its TRUTH_FIELDS (values[key][i],
+        repr, exact) and its surface, one status each."""
+        statuses = []
+        for i, surface in enumerate(surfaces):
+            pairs = [(key, repr(float(values[key][i]))) for key in TRUTH_FIELDS] + [("surface", surface)]
+            statuses.append(self.make(
+                "diagnostic_msgs/msg/DiagnosticStatus", level=self.factory.byte(DIAGNOSTIC_OK),
+                name=truth_status_name(i + 1), hardware_id=joint_name(i + 1), message=surface,
+                values=self.key_values(pairs)))
+        return self.make("diagnostic_msgs/msg/DiagnosticArray", header=self.header(step, control_rate), status=statuses)
 
     def diagnostics(self, step: int, control_rate: float, axles: Sequence[AxleDiagnostic],
                     locomotive: int | None = None) -> Any:

@@ -2,7 +2,7 @@
 
 Step k: publish /clock, the measurements (/locomotive/velocity, /locomotive/acceleration,
 /axleN/motor_state; /locomotive/demand when the scenario has a demand schedule) and the truth
-(/locomotive/odometry, /axleN/truth) of t_k; wait for the /axleN/torque_cmd of step k from every
+(/locomotive/odometry, /locomotive/truth) of t_k; wait for the /axleN/torque_cmd of step k from every
 controlled axle; integrate to t_{k+1}. Step 0 is taken
 once the ROS graph shows the run ready (hhel_plant.stepping: every node of the stack there, the
 plant's publishers matched to every subscriber) and each command topic has exactly its
@@ -168,15 +168,13 @@ class PlantNode(SteppingNode):
         self.sand_commands = dict.fromkeys(("rejected_commands", "ignored_commands", "late_commands"), 0)
         """Sand commands refused (not one 0 or 1 per bogie; stale, future, repeated) or, in real time, missed."""
 
-        per_axle = [contract.axle_topic(a, t)
-                    for a in range(1, count + 1) for t in (contract.MOTOR_STATE, contract.TRUTH)]
+        motor_states = [contract.axle_topic(a, contract.MOTOR_STATE) for a in range(1, count + 1)]
         clock = () if self.consist else (contract.CLOCK,)
         measured = tuple(contract.signal_topic(signal) for signal in contract.locomotive_signals(self.wiring))
         self.publishes_demand = contract.DEMAND in measured
         """The run carries the driver's demand (the scenario has a demand schedule)."""
-        self.publishers_by_topic = {
-            topic: self.step_publisher(topic) for topic in (*clock, *measured, contract.ODOMETRY, *per_axle)
-        }
+        topics = (*clock, *measured, contract.ODOMETRY, *motor_states, contract.TRUTH)
+        self.publishers_by_topic = {topic: self.step_publisher(topic) for topic in topics}
         self.diagnostics = self.step_publisher(contract.DIAGNOSTICS)
         self.command_topics = {axle: contract.axle_topic(axle, contract.TORQUE_CMD, self.locomotive)
                                for axle in self.controlled}

@@ -15,7 +15,7 @@ def plant_messages(builder: MessageBuilder, step: int, control_rate: float, plan
                    clock: bool = True) -> list[tuple[str, Any]]:
     """/clock (unless not `clock`: a consist's plant, whose train publishes it), the measurements
     (/locomotive/demand only with `demand`: the run's wiring carries the signal, i.e. the scenario
-    has a demand schedule) and the truth of step k (t_k = k / control_rate [s]), named as for a
+    has a demand schedule) and /locomotive/truth of step k (t_k = k / control_rate [s]), named as for a
     single locomotive."""
     messages = [(contract.CLOCK, builder.clock(step, control_rate))] if clock else []
     messages += [
@@ -29,10 +29,7 @@ def plant_messages(builder: MessageBuilder, step: int, control_rate: float, plan
         axle = i + 1
         messages.append((contract.axle_topic(axle, contract.MOTOR_STATE), builder.motor_state(
             axle, step, control_rate, float(measurement.motor_speed[i]), float(measurement.applied_torque[i]))))
-        values = {
-            "mu": truth.adhesion[i], "creep_speed": truth.creep_speed[i], "load_torque": truth.load_torque[i],
-            "omega_m": plant.motor_speed[i], "mu_max": truth.max_adhesion[i], "v_opt": truth.optimal_creep_speed[i],
-        }
-        messages.append((contract.axle_topic(axle, contract.TRUTH),
-                         builder.truth(axle, step, control_rate, values, truth.surface[i])))
+    values = {"mu": truth.adhesion, "creep_speed": truth.creep_speed, "load_torque": truth.load_torque,
+              "omega_m": plant.motor_speed, "mu_max": truth.max_adhesion, "v_opt": truth.optimal_creep_speed}
+    messages.append((contract.TRUTH, builder.truth(step, control_rate, values, truth.surface)))
     return messages

@@ -177,14 +177,14 @@ def test_info_names_the_topics_not_all_recorded(reference, tmp_path, capsys):
     document = yaml.safe_load(path.read_text())
     info = document["rosbag2_bagfile_information"]["custom_data"]
     published = yaml.safe_load(info["hhel.published"])
-    published["/axle3/truth"] += 2
+    published["/axle3/mu_hat"] += 2
     info["hhel.published"] = yaml.safe_dump(published)
     path.write_text(yaml.safe_dump(document))
     assert main(["info", str(bag)]) == 0
     printed = capsys.readouterr().out
-    recorded = published["/axle3/truth"] - 2
+    recorded = published["/axle3/mu_hat"] - 2
     assert f"published != recorded on 1 of {len(published)} topics" in printed
-    assert f"/axle3/truth: published {recorded + 2}, recorded {recorded}" in printed
+    assert f"/axle3/mu_hat: published {recorded + 2}, recorded {recorded}" in printed
 
 
 @pytest.mark.parametrize("problem", ["missing", "no_metadata", "garbage_metadata", "truncated", "overwritten",

@@ -42,7 +42,7 @@ SHARE = Path(sys.prefix) / "share"
 DELIMITER = "\n" + "=" * 80 + "\n"
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
               "int64", "uint64", "string", "wstring"}
-DECODED_TOPICS = ("/clock", "/axle1/mu_hat", "/axle1/motor_state", "/axle1/truth", "/diagnostics",
+DECODED_TOPICS = ("/clock", "/axle1/mu_hat", "/axle1/motor_state", "/locomotive/truth", "/diagnostics",
                   "/locomotive/odometry", "/hhel/status")
 
 

@@ -93,7 +93,7 @@ def read_with_mcap(bag: Path) -> tuple[Counter, dict, dict]:
         }
         for _, channel, _, decoded in reader.iter_decoded_messages():
             counts[channel.topic] += 1
-            if channel.topic.startswith("/axle1/"):
+            if channel.topic.startswith("/axle1/") or channel.topic == contract.TRUTH:
                 last[channel.topic] = decoded
     return counts, last, encodings
 
@@ -112,7 +112,8 @@ def test_both_readers_agree_with_the_metadata(composed_runs):
     assert encodings == {"profile": "ros2", "schemas": {"ros2msg"}, "channels": {"cdr"}}
     assert last_rosbags["/axle1/mu_hat"].vector.x == last_mcap["/axle1/mu_hat"].vector.x
     assert list(last_rosbags["/axle1/torque_cmd"].effort) == list(last_mcap["/axle1/torque_cmd"].effort)
-    assert last_mcap["/axle1/truth"].status[0].values[-1].key == "surface"
+    assert [status.name for status in last_mcap[contract.TRUTH].status] == [f"axle{a}/truth" for a in range(1, 9)]
+    assert last_mcap[contract.TRUTH].status[0].values[-1].key == "surface"
 
 
 def test_the_graphs_bag_decodes_in_bulk_as_rosbags_reads_it(composed_runs):

@@ -101,7 +101,8 @@ def bulk_others(bag: Path) -> set[tuple[str, int]]:
     loaded = load_run(bag)
     scenario = read_run(bag).scenario
     decoded = decode_topics(loaded.payloads, scenario, loaded.deserialize)
-    return {(topic, int(messages.steps[row])) for topic, messages in decoded.items() for row in messages.others}
+    return {(topic.partition("#")[0], int(messages.steps[row]))  # a truth's axles: one topic
+            for topic, messages in decoded.items() for row in messages.others}
 
 
 @pytest.mark.parametrize("name", ["smes-ablf", "dac", "consist"])
@@ -140,32 +141,32 @@ def test_messages_of_other_layouts_are_deserialized_one_by_one(bags, tmp_path):
         message.status[0].values = message.status[0].values[::-1]
 
     def renamed(message):
-        message.status[0].values[-1].value = "glätte"
+        message.status[4].values[-1].value = "glätte"
 
     def underscored(message):
-        message.status[0].values[0].value = "0_1"
+        message.status[5].values[0].value = "0_1"
 
     odd = chained(
         at_step("/axle2/mu_hat", 30, reserialized("/axle2/mu_hat", frame)),
         at_step(contract.VELOCITY, 31, reserialized(contract.VELOCITY, lambda message: None, little_endian=False)),
         at_step("/axle4/motor_state", 41, lambda data: [data + b"\x00\x00\x00"]),
         at_step(contract.ODOMETRY, 42, reserialized(contract.ODOMETRY, frame)),
-        at_step("/axle1/truth", 40, reserialized("/axle1/truth", reordered)),
-        at_step("/axle5/truth", 43, reserialized("/axle5/truth", renamed)),
-        at_step("/axle6/truth", 44, reserialized("/axle6/truth", underscored)))
+        at_step(contract.TRUTH, 40, reserialized(contract.TRUTH, reordered)),
+        at_step(contract.TRUTH, 43, reserialized(contract.TRUTH, renamed)),
+        at_step(contract.TRUTH, 44, reserialized(contract.TRUTH, underscored)))
     bag = rewritten(bags["smes-ablf"], tmp_path / "odd", odd)
     record = assert_same_run(bag).record
     assert record.surface[43, 4] == "glätte" and record.mu[44, 5] == 1.0
     assert bulk_others(bag) == {("/axle2/mu_hat", 30), (contract.VELOCITY, 31), ("/axle4/motor_state", 41),
-                                (contract.ODOMETRY, 42), ("/axle1/truth", 40)}
+                                (contract.ODOMETRY, 42), (contract.TRUTH, 40)}
 
 
 def test_topics_cut_short_or_missing(bags, tmp_path):
-    """A run that stopped early: the truth of one axle ends first, a command topic earlier, one
-    observer published nothing."""
+    """A run that stopped early: the truth ends first, a command topic earlier, one observer
+    published nothing."""
 
     def cut(topic: str, log_time: int, data: bytes) -> list[tuple[int, bytes]]:
-        ends = {"/axle2/truth": 150, "/axle5/torque_cmd": 100, "/axle3/mu_hat": 0}
+        ends = {contract.TRUTH: 150, "/axle5/torque_cmd": 100, "/axle3/mu_hat": 0}
         return [(log_time, data)] if contract.step_of_cdr(data, RATE) < ends.get(topic, 250) \
             or contract.is_latched(topic) else []
     record = assert_same_run(rewritten(bags["smes-ablf"], tmp_path / "cut", cut)).record
@@ -175,8 +176,8 @@ def test_topics_cut_short_or_missing(bags, tmp_path):
 
 def test_a_lost_truth_message_ends_the_record_before_it(bags, tmp_path):
     """A message lost mid-run (a recorder starved in real time): the record ends at the first step
-    whose truth is missing on some axle, by both readers, instead of an error."""
-    lost = at_step("/axle4/truth", 120, lambda data: [])
+    whose truth is missing, by both readers, instead of an error."""
+    lost = at_step(contract.TRUTH, 120, lambda data: [])
     record = assert_same_run(rewritten(bags["smes-ablf"], tmp_path / "lost", lost)).record
     assert len(record.time) == 120 and not np.isnan(record.mu[:, 3]).any()
 
@@ -190,7 +191,7 @@ def test_compressed_chunks_are_read_by_rosbags(bags, tmp_path):
 
 
 @pytest.mark.parametrize("damage,problem", [
-    (at_step("/axle2/truth", 7, reserialized("/axle2/truth", lambda m: setattr(m.status[0].values[0], "value", "abc"))),
+    (at_step(contract.TRUTH, 7, reserialized(contract.TRUTH, lambda m: setattr(m.status[1].values[0], "value", "abc"))),
      "damaged message content: ValueError: could not convert string to float: 'abc'"),
     (at_step("/axle3/torque_cmd", 9, lambda data: [data[:20]]), "damaged bag: "),
 ], ids=["a truth not a number", "a command cut short"])

@@ -60,14 +60,19 @@ def test_sand_commands(step, rate, valves):
     assert cdr.read_sand_command(command) == tuple(valves) and contract.step_of_cdr(command, rate) == step
 
 
-@given(axles, steps, st.lists(finite, min_size=6, max_size=6), texts, st.sampled_from([None, 1, 2]))
-def test_truth_and_diagnostics(axle, step, values, surface, locomotive):
-    truth = dict(zip(contract.TRUTH_FIELDS, values))
-    data = same_as_rosbags("truth", "truth", axle, step, 1000.0, truth, surface)
-    read, name = contract.read_truth(TYPESTORE.deserialize_cdr(data, "diagnostic_msgs/msg/DiagnosticArray"))
-    assert name == surface and all(read[k] == truth[k] or math.isnan(truth[k]) for k in truth)
-    entries = [AxleDiagnostic(a, a % 3, f"reason {a}", (("creep_speed", repr(values[0])), ("mu", surface)))
-               for a in range(1, axle + 1)]
+@given(st.lists(st.tuples(st.lists(finite, min_size=6, max_size=6), texts), min_size=1, max_size=16), steps,
+       st.sampled_from([None, 1, 2]))
+def test_truth_and_diagnostics(axles, step, locomotive):
+    values = {key: [axle[0][i] for axle in axles] for i, key in enumerate(contract.TRUTH_FIELDS)}
+    surfaces = [surface for _, surface in axles]
+    data = same_as_rosbags(contract.TRUTH, "truth", step, 1000.0, values, surfaces)
+    read = contract.read_truth(TYPESTORE.deserialize_cdr(data, "diagnostic_msgs/msg/DiagnosticArray"))
+    assert sorted(read) == list(range(1, len(axles) + 1))
+    for axle, (found, surface) in read.items():
+        assert surface == surfaces[axle - 1]
+        assert all(found[key] == values[key][axle - 1] or math.isnan(values[key][axle - 1]) for key in found)
+    entries = [AxleDiagnostic(a, a % 3, f"reason {a}", (("creep_speed", repr(values["mu"][0])), ("mu", surfaces[0])))
+               for a in range(1, len(axles) + 1)]
     same_as_rosbags("/diagnostics", "diagnostics", step, 1000.0, entries, locomotive)
 
 

@@ -37,7 +37,7 @@ from hhel_spec.scenario import load_scenario
 NO_ROS = {**os.environ, "ROS_DOMAIN_ID": "not-a-domain-id"}
 """An environment in which rclpy.init fails: a script that created a ROS context would fail in it."""
 SCRIPTS = {
-    "plant": (("hhel_plant",), "fail_safe.*", "/axle1..8/torque_cmd", "/axle1..8/{motor_state,truth}"),
+    "plant": (("hhel_plant",), "fail_safe.*", "/axle1..8/torque_cmd", "/locomotive/truth"),
     "train": (("hhel_plant.train_node",), "startup_timeout", "/loco1/locomotive/traction", "/train/odometry"),
     "observer": (("hhel_observer",), "ntsmo.*", "/axle1/motor_state", "/axle1/mu_hat"),
     "seeker": (("hhel_smes",), "smes.*", "/axle1/mu_hat", "/axle1/creep_ref"),

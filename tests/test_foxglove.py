@@ -51,14 +51,14 @@ def field_exists(type_name: str, field_path: str) -> bool:
 
 def test_every_plotted_path_is_a_contract_topic_and_field():
     """Each Plot path of docs/foxglove/hhel.json names a contract topic and a field of its type, or
-    the output of one of the layout's scripts, which turn an axle's /axleN/truth into numbers."""
+    the output of one of the layout's scripts, which turn an axle's status of /locomotive/truth into numbers."""
     layout = json.loads(LAYOUT.read_text())
     scripts = {}
     for script in layout["userNodes"].values():
         source = script["sourceCode"]
         inputs = json.loads("[" + SCRIPT_INPUTS.search(source).group(1) + "]")
         assert all(contract.message_type(topic) == "diagnostic_msgs/msg/DiagnosticArray"
-                   and topic.endswith("/" + contract.TRUTH) for topic in inputs)
+                   and topic == contract.TRUTH for topic in inputs)
         scripts[SCRIPT_OUTPUT.search(source).group(1)] = inputs
     plots = [config for key, config in layout["configById"].items() if key.startswith("Plot!")]
     assert len(plots) == 24  # three per axle

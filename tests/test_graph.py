@@ -132,10 +132,8 @@ def test_running_graph_is_inspectable_and_ctrl_c_leaves_nothing(tmp_path):
         printed = yaml.safe_load(echo.stdout[: -len("---\n")])
         assert set(printed) == {"header", "vector"} and isinstance(printed["vector"]["x"], float)
         # only the recorder reads the truth
-        truth_topics = [contract.axle_topic(a, contract.TRUTH) for a in range(1, INSPECTED_AXLES + 1)]
-        subscribers = graph_endpoints(domain_id, {**dict.fromkeys(truth_topics, 1), "/axle3/mu_hat": 3})
-        for topic in truth_topics:
-            assert subscribers[topic] == [contract.RECORDER], topic
+        subscribers = graph_endpoints(domain_id, {contract.TRUTH: 1, "/axle3/mu_hat": 3})
+        assert subscribers[contract.TRUTH] == [contract.RECORDER]
         assert {"/axle3/seeker", "/axle3/controller"} <= set(subscribers["/axle3/mu_hat"])
         children = [pid for pid in processes_of_domain(domain_id) if pid != run.pid]
         assert len(children) == 2 + 3 * INSPECTED_AXLES  # plant, recorder + (observer, seeker, controller) per axle

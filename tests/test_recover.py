@@ -39,9 +39,8 @@ STEPS = 3000
 """Control steps written before the kill: 9 messages each, ~4.7 MiB of message records."""
 RECORD_OVERHEAD = 31
 """Bytes of an MCAP message record besides the message (opcode, length, channel, sequence, times)."""
-STEP_TOPICS = [contract.CLOCK, contract.VELOCITY, contract.ACCELERATION, contract.ODOMETRY] + [
-    contract.axle_topic(1, t) for t in (contract.MOTOR_STATE, contract.TRUTH, contract.MU_HAT,
-                                        contract.CREEP_REF, contract.TORQUE_CMD)]
+STEP_TOPICS = [contract.CLOCK, contract.VELOCITY, contract.ACCELERATION, contract.ODOMETRY, contract.TRUTH] + [
+    contract.axle_topic(1, t) for t in (contract.MOTOR_STATE, contract.MU_HAT, contract.CREEP_REF, contract.TORQUE_CMD)]
 
 CHILD = f"""
 import sys
@@ -63,11 +62,12 @@ sys.stdin.read()
 def step(k: int) -> list[bytes]:
     """The CDR of STEP_TOPICS at step k, values varying with k."""
     c, x = CDR_MESSAGES, math.sin(k / 100)
-    truth = dict(zip(contract.TRUTH_FIELDS, (0.2 + 0.01 * x, 0.1 + x, 1e3 * x, 50 + x, 0.29, 0.2)))
+    truth = {key: (value,) for key, value in zip(contract.TRUTH_FIELDS, (0.2 + 0.01 * x, 0.1 + x, 1e3 * x, 50 + x,
+                                                                         0.29, 0.2))}
     return [c.clock(k, RATE), c.velocity(k, RATE, k / 1e3), c.acceleration(k, RATE, x),
-            c.odometry(k, RATE, k / 2e3, k / 1e3), c.motor_state(1, k, RATE, 50 + x, 1e3 * x),
-            c.truth(1, k, RATE, truth, "dry"), c.vector(k, RATE, 0.2 + x, 1e3 * x), c.vector(k, RATE, 0.2, 0.0),
-            c.torque_command(1, k, RATE, 1e3 * x)]
+            c.odometry(k, RATE, k / 2e3, k / 1e3), c.truth(k, RATE, truth, ("dry",)),
+            c.motor_state(1, k, RATE, 50 + x, 1e3 * x), c.vector(k, RATE, 0.2 + x, 1e3 * x),
+            c.vector(k, RATE, 0.2, 0.0), c.torque_command(1, k, RATE, 1e3 * x)]
 
 
 def written(steps: int) -> list[tuple[str, int, bytes]]:
