@@ -23,7 +23,7 @@ from rosbags.serde import SerdeError
 
 from hhel_analysis.bag import TYPESTORE
 from hhel_analysis.bulk_record import record_from_payloads
-from hhel_analysis.from_messages import record_from_messages, record_topics
+from hhel_analysis.from_messages import AXLE_TRUTH, record_from_messages, record_topics, truth_topics
 from hhel_analysis.mcap_payloads import Payloads, read_payloads
 from hhel_msgs_py import contract
 from hhel_spec.documents import YAML_ERRORS, ScenarioError
@@ -228,12 +228,10 @@ def load_run(path: Path, bulk: bool = True) -> LoadedRun:
     rosbags; otherwise all of them deserialized by rosbags."""
     path = Path(path)
     summary = bag_summary(path)
-    locomotives = sum(1 for t in summary.topics if contract.split_locomotive(t)[1] == contract.TRUTH)
-    first = contract.in_locomotive(contract.TRUTH, 1 if locomotives > 1 else None)
+    truths = (contract.TRUTH, contract.axle_topic(1, AXLE_TRUTH))  # an older bag: per axle
+    locomotives = sum(1 for t in summary.topics if contract.split_locomotive(t)[1] in truths)
+    first = truth_topics(summary.topics, 1, 1 if locomotives > 1 else None)[1]
     missing = [t for t in (contract.SCENARIO, first) if t not in summary.topics]
-    if missing and any(t.endswith("/axle1/truth") for t in summary.topics):
-        raise BagError(f"{path}: recorded by an older hhel, with the truth per axle (/axleN/truth); this "
-                       f"version reads {contract.TRUTH} (one per locomotive): run its scenario again")
     if missing:
         found = ", ".join(summary.topics) or "no topics"
         raise BagError(f"{path}: not an hhel run: no {', '.join(missing)} (found {found})")

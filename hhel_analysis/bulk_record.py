@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from hhel_analysis.from_messages import PER_AXLE
+from hhel_analysis.from_messages import PER_AXLE, truth_topics
 from hhel_analysis.mcap_payloads import Payloads, little_endian
 from hhel_core.drive import measured_creep_speed
 from hhel_msgs_py import cdr, contract
@@ -211,16 +211,18 @@ class FieldWalk:
         self.fits &= (self.lengths >= self.offset) & (self.lengths <= self.offset + 3)
 
 
-def decode_truth(payloads: Payloads, axles: int, control_rate: float, deserialize: Deserialize
+def decode_truth(payloads: Payloads, axles: list[int], control_rate: float, deserialize: Deserialize
                  ) -> list[TopicMessages]:
-    """/locomotive/truth as cdr.CdrBuilder.truth writes it, as one TopicMessages per axle (its
-    status's values and surface); the other messages deserialized (once) and read per axle."""
+    """A truth topic whose messages hold the statuses of `axles`, in order (/locomotive/truth as
+    cdr.CdrBuilder.truth writes it, or an older bag's /axleN/truth, [N]), as one TopicMessages
+    per axle (its status's values and surface); the other messages deserialized (once) and read
+    per axle."""
     walk = FieldWalk(payloads)
     stamps = walk.advance(8)
     walk.expect_text("")
-    walk.expect_uint32(axles)
+    walk.expect_uint32(len(axles))
     statuses = []
-    for axle in range(1, axles + 1):
+    for axle in axles:
         walk.advance(1)  # level
         walk.expect_text(contract.truth_status_name(axle))
         walk.names()  # message
@@ -236,7 +238,7 @@ def decode_truth(payloads: Payloads, axles: int, control_rate: float, deserializ
     fits, steps = walk.fits, np.where(walk.fits, steps_of_stamps(stamps, control_rate), 0)
     decoded = [TopicMessages(steps, np.where(fits[:, None], values, np.nan), functools.partial(read_truth, axle=axle),
                              surfaces=np.where(fits, surfaces, ""))
-               for axle, (values, surfaces) in enumerate(statuses, start=1)]
+               for axle, (values, surfaces) in zip(axles, statuses)]
     _with_others(decoded[0], payloads, fits, control_rate, deserialize)
     for topic in decoded[1:]:
         topic.others = decoded[0].others  # the same messages (and steps), read for another axle
@@ -269,10 +271,13 @@ def decode_topics(payloads: dict[str, Payloads], scenario: Scenario, deserialize
             fixed[topic[contract.TORQUE_CMD]] = (cdr.torque_command_layout(axle), read_torque_command)
             fixed[topic[contract.MU_HAT]] = fixed[topic[contract.CREEP_REF]] = (cdr.vector_layout(),
                                                                                 contract.read_vector)
-        truth, axles = contract.in_locomotive(contract.TRUTH, number), scenario.locomotive.axle_count
-        statuses = decode_truth(payloads[truth], axles, rate, deserialize) if truth in payloads \
-            else [empty(len(contract.TRUTH_FIELDS))] * axles
-        decoded.update({truth_key(truth, axle): status for axle, status in enumerate(statuses, start=1)})
+        holding = {}
+        for axle, topic in truth_topics(payloads, scenario.locomotive.axle_count, number).items():
+            holding.setdefault(topic, []).append(axle)
+        for topic, axles in holding.items():
+            statuses = decode_truth(payloads[topic], axles, rate, deserialize) if topic in payloads \
+                else [empty(len(contract.TRUTH_FIELDS))] * len(axles)
+            decoded.update({truth_key(topic, axle): status for axle, status in zip(axles, statuses)})
         for name, (layout, read) in fixed.items():
             decoded[name] = decode_fixed(payloads[name], layout, read, rate, deserialize) if name in payloads \
                 else empty(len(layout.offsets))
@@ -280,7 +285,7 @@ def decode_topics(payloads: dict[str, Payloads], scenario: Scenario, deserialize
 
 
 def truth_key(topic: str, axle: int) -> str:
-    """decode_topics' key of axle N's status in the truth `topic` (one TopicMessages per axle)."""
+    """decode_topics' key of axle N's status in the truth topic `topic` (one TopicMessages per axle)."""
     return f"{topic}#{contract.truth_status_name(axle)}"
 
 
@@ -306,7 +311,7 @@ def record_from_payloads(payloads: dict[str, Payloads], scenario: Scenario, dese
     topics = decode_topics(payloads, scenario, deserialize)
     numbers = contract.locomotives(scenario.locomotive_count)
     columns = [(n, a) for n in numbers for a in range(1, scenario.locomotive.axle_count + 1)]
-    truth = [topics[truth_key(contract.in_locomotive(contract.TRUTH, n), a)] for n, a in columns]
+    truth = [topics[truth_key(truth_topics(payloads, scenario.locomotive.axle_count, n)[a], a)] for n, a in columns]
     k = np.arange(scenario.step_count)
     truth_rows = [t.rows(k) for t in truth]
     steps = min(int(np.argmax(rows < 0)) if np.any(rows < 0) else len(k) for rows in truth_rows)

@@ -10,6 +10,7 @@ A consist's record has one column per driven axle of the train, locomotive by lo
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Collection
 
 from hhel_core.drive import measured_creep_speed
 from hhel_msgs_py import contract
@@ -17,15 +18,27 @@ from hhel_spec.record import RunRecord
 from hhel_spec.scenario import Scenario
 
 PER_AXLE = (contract.MOTOR_STATE, contract.MU_HAT, contract.CREEP_REF, contract.TORQUE_CMD)
+AXLE_TRUTH = "truth"
+"""/axleN/truth: each axle's truth in a message of its own (one status, as in /locomotive/truth),
+as hhel recorded it before /locomotive/truth (2026-12-24); such bags are read as they are."""
+
+
+def truth_topics(topics: Collection[str], axles: int, locomotive: int | None) -> dict[int, str]:
+    """The topic that holds each axle's truth (axle N -> topic) among `topics`: /locomotive/truth,
+    or in an older bag that has none, /axleN/truth."""
+    single = contract.in_locomotive(contract.TRUTH, locomotive)
+    if single not in topics and contract.axle_topic(1, AXLE_TRUTH, locomotive) in topics:
+        return {axle: contract.axle_topic(axle, AXLE_TRUTH, locomotive) for axle in range(1, axles + 1)}
+    return dict.fromkeys(range(1, axles + 1), single)
 
 
 def record_topics(axles: int, locomotive_count: int = 1) -> list[str]:
     """The topics a RunRecord is made of (and the scenario's), for a run of `axles` axles per
-    locomotive."""
+    locomotive (the truth in either layout: truth_topics)."""
     topics = [contract.SCENARIO]
     for number in contract.locomotives(locomotive_count):
         topics += [contract.in_locomotive(t, number) for t in (contract.ODOMETRY, contract.VELOCITY, contract.TRUTH)]
-        topics += [contract.axle_topic(a, t, number) for a in range(1, axles + 1) for t in PER_AXLE]
+        topics += [contract.axle_topic(a, t, number) for a in range(1, axles + 1) for t in (*PER_AXLE, AXLE_TRUTH)]
     return topics
 
 
@@ -46,8 +59,9 @@ def contiguous_steps(by_step_messages: dict[int, object]) -> int:
 
 
 def record_from_messages(messages: dict[str, list], scenario: Scenario) -> RunRecord:
-    """Rows for the steps up to the first whose truth is missing on some locomotive (a message
-    lost, as a recorder on a starved real-time run loses them), at most the scenario's step count.
+    """Rows for the steps up to the first whose truth is missing on some locomotive (or, in an
+    older bag, on some axle: truth_topics) (a message lost, as a recorder on a starved real-time
+    run loses them), at most the scenario's step count.
     KeyError if a truth lacks the status of one of the scenario's axles."""
     rate = scenario.control_rate
     per_locomotive = scenario.locomotive.axle_count
@@ -56,9 +70,9 @@ def record_from_messages(messages: dict[str, list], scenario: Scenario) -> RunRe
     speed_ratio = scenario.locomotive.speed_per_motor_speed
     get = {topic: by_step(found, rate) for topic, found in messages.items() if not contract.is_latched(topic)}
     empty: dict = {}
-    truth = {n: get.get(contract.in_locomotive(contract.TRUTH, n), empty) for n in numbers}
-    steps = min(scenario.step_count, min(contiguous_steps(t) for t in truth.values()))
-    truth_read = {n: [contract.read_truth(truth[n][k]) for k in range(steps)] for n in numbers}
+    truth = {(n, axle): topic for n in numbers for axle, topic in truth_topics(get, per_locomotive, n).items()}
+    steps = min(scenario.step_count, min(contiguous_steps(get.get(topic, empty)) for topic in truth.values()))
+    truth_read = {topic: [contract.read_truth(get[topic][k]) for k in range(steps)] for topic in set(truth.values())}
     record = RunRecord.empty(steps, len(columns))
     odometry = get.get(contract.in_locomotive(contract.ODOMETRY, numbers[0]), empty)
     for i, (number, axle) in enumerate(columns):
@@ -68,7 +82,7 @@ def record_from_messages(messages: dict[str, list], scenario: Scenario) -> RunRe
         creep_ref = get.get(contract.axle_topic(axle, contract.CREEP_REF, number), empty)
         command = get.get(contract.axle_topic(axle, contract.TORQUE_CMD, number), empty)
         for k in range(steps):
-            values, surface = truth_read[number][k][axle]
+            values, surface = truth_read[truth[number, axle]][k][axle]
             record.surface[k, i] = surface
             for name in ("omega_m", "mu", "creep_speed", "load_torque", "mu_max", "v_opt"):
                 getattr(record, name)[k, i] = values[name]

@@ -2,7 +2,8 @@
 equals the one rosbags' deserialization of every message gives (read_run(bag, bulk=False)), bit
 for bit, on short reference bags (SMES-ABLF, DAC, a consist) and on copies of one with a foreign
 publisher's duplicates, messages of other layouts, topics cut short or missing, damaged messages,
-and compressed chunks (which rosbags reads). The graph's, a recovered and a truncated bag are
+compressed chunks (which rosbags reads), and the truth per axle of bags recorded before
+/locomotive/truth. The graph's, a recovered and a truncated bag are
 checked where the suite makes them (test_bags, test_consist, test_commands, test_faults)."""
 
 from __future__ import annotations
@@ -27,8 +28,9 @@ from hhel_spec.scenario import load_scenario
 
 RATE = 1000.0
 """The paper's control rate [Hz]."""
-Change = Callable[[str, int, bytes], Iterable[tuple[int, bytes]]]
-"""(topic, log time, CDR) -> the (log time, CDR) to write instead."""
+Change = Callable[[str, int, bytes], Iterable[tuple[int, bytes] | tuple[str, int, bytes]]]
+"""(topic, log time, CDR) -> the (log time, CDR) to write instead, each on the same topic or on
+the one it names ((topic, log time, CDR))."""
 
 
 @pytest.fixture(scope="module")
@@ -54,12 +56,13 @@ def rewritten(source: Path, target: Path, change: Change, compressed: bool = Fal
     connections = {}
     with AnyReader([source], default_typestore=TYPESTORE) as reader:
         for connection, log_time, raw in reader.messages():
-            if connection.topic not in connections:
-                connections[connection.topic] = writer.add_connection(
-                    connection.topic, connection.msgtype, typestore=TYPESTORE,
-                    offered_qos_profiles=[contract_qos(connection.topic)])
-            for time, data in change(connection.topic, log_time, bytes(raw)):
-                writer.write(connections[connection.topic], time, data)
+            for found in change(connection.topic, log_time, bytes(raw)):
+                topic, time, data = found if len(found) == 3 else (connection.topic, *found)
+                if topic not in connections:
+                    connections[topic] = writer.add_connection(
+                        topic, connection.msgtype, typestore=TYPESTORE,
+                        offered_qos_profiles=[contract_qos(topic)])
+                writer.write(connections[topic], time, data)
     writer.close()
     return target
 
@@ -180,6 +183,32 @@ def test_a_lost_truth_message_ends_the_record_before_it(bags, tmp_path):
     lost = at_step(contract.TRUTH, 120, lambda data: [])
     record = assert_same_run(rewritten(bags["smes-ablf"], tmp_path / "lost", lost)).record
     assert len(record.time) == 120 and not np.isnan(record.mu[:, 3]).any()
+
+
+def truth_per_axle(topic: str, log_time: int, data: bytes) -> list[tuple[str, int, bytes]]:
+    """A Change to the layout of bags hhel recorded before /locomotive/truth: each axle's status
+    in a message of its own, on /axleN/truth (/locoL/axleN/truth)."""
+    locomotive, rest = contract.split_locomotive(topic)
+    if rest != contract.TRUTH:
+        return [(topic, log_time, data)]
+    message = TYPESTORE.deserialize_cdr(data, contract.message_type(topic))
+    array = TYPESTORE.types["diagnostic_msgs/msg/DiagnosticArray"]
+    return [(contract.axle_topic(axle, "truth", locomotive), log_time,
+             bytes(TYPESTORE.serialize_cdr(array(header=message.header, status=[status]), contract.message_type(topic))))
+            for axle, status in enumerate(message.status, start=1)]
+
+
+@pytest.mark.parametrize("name", ["smes-ablf", "consist"])
+def test_a_bag_with_the_truth_per_axle_reads_as_before(bags, tmp_path, name):
+    """A bag of an hhel before /locomotive/truth (the truth per axle, /axleN/truth): the same
+    record, its truth decoded in bulk too."""
+    bag = rewritten(bags[name], tmp_path / "per-axle", truth_per_axle)
+    assert contract.TRUTH not in load_run(bag).summary.topics
+    record, reference = assert_same_run(bag).record, read_run(bags[name]).record
+    for field, array in reference.numeric_arrays().items():
+        np.testing.assert_array_equal(getattr(record, field), array, err_msg=field, strict=True)
+    np.testing.assert_array_equal(record.surface, reference.surface, strict=True)
+    assert bulk_others(bag) == set()
 
 
 def test_compressed_chunks_are_read_by_rosbags(bags, tmp_path):
