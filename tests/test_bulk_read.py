@@ -192,9 +192,10 @@ def truth_per_axle(topic: str, log_time: int, data: bytes) -> list[tuple[str, in
     if rest != contract.TRUTH:
         return [(topic, log_time, data)]
     message = TYPESTORE.deserialize_cdr(data, contract.message_type(topic))
-    array = TYPESTORE.types["diagnostic_msgs/msg/DiagnosticArray"]
+    type_name = contract.message_type(topic)
+    array = TYPESTORE.types[type_name]
     return [(contract.axle_topic(axle, "truth", locomotive), log_time,
-             bytes(TYPESTORE.serialize_cdr(array(header=message.header, status=[status]), contract.message_type(topic))))
+             bytes(TYPESTORE.serialize_cdr(array(header=message.header, status=[status]), type_name)))
             for axle, status in enumerate(message.status, start=1)]
 
 
