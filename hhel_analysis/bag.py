@@ -33,15 +33,17 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
 from hhel_analysis.bag_file import McapFile
+from hhel_analysis.mcap_chunk import append_message, close_chunk
 from hhel_msgs_py import contract
 
 TYPESTORE: Typestore = get_typestore(Stores.ROS2_JAZZY)
 """The message definitions of ROS 2 Jazzy, as rosbags ships them."""
 CHUNK_SIZE = 64 * 1024
 """[bytes] of message records after which BagWriter closes an MCAP chunk (rosbags' own limit is
-1 MiB). Closing one indexes each of its messages in Python on the recorder's thread: about
-5 ms for a 1 MiB chunk of the graph's messages (some 5000), several real-time periods late at
-once; 0.3 ms for this size, within a period's slack."""
+1 MiB). Closing one indexes each of its messages in Python on the recorder's thread: with
+rosbags' close_chunk about 5 ms for a 1 MiB chunk of the graph's messages (some 5000), several
+real-time periods late at once; 0.3 ms for this size, within a period's slack (less with
+mcap_chunk.close_chunk, which packs each index at once)."""
 
 INFO_KEYS = {
     "hhel.scenario": "scenario name",
@@ -172,14 +174,15 @@ class BagWriter:
         (nothing once writing has failed). Written as rosbags' Writer.write writes it, without
         that method's checks, which cannot fail here (a connection this bag registered, no
         per-message compression): its search of the connection in a list of them took a third
-        of the recorder's time per message."""
+        of the recorder's time per message. The record and the chunk are framed as rosbags'
+        MCAP writer frames them, with fewer Python calls (hhel_analysis.mcap_chunk)."""
         if self.failure is not None:
             return
         connection, start, writer = self.connections[topic], self.file.position, self.writer
         try:
-            writer.storage.write(connection, log_time_ns, cdr)
+            append_message(writer.storage, connection.id, log_time_ns, cdr)
             if writer.storage.chunk.bio.tell() > CHUNK_SIZE:
-                writer.storage.close_chunk()
+                close_chunk(writer.storage)
         except OSError as error:  # writing the chunk the message closed
             self.file.cut(start)
             self.fail(error)

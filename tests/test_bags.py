@@ -1,12 +1,13 @@
 """Recorded bags of the paper's three rails (conftest.loaded_runs): the graph's equal the
 reference's, nothing is lost, and two independent readers (rosbags, mcap + mcap-ros2-support)
-agree with the metadata."""
+agree with the metadata; and BagWriter's bytes are rosbags' own."""
 
 from __future__ import annotations
 
 import math
 from collections import Counter
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 import yaml
@@ -16,12 +17,14 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
+from hhel_analysis import bag as bag_module
 from hhel_analysis.analysis import analyse_bag
-from hhel_analysis.bag import TYPESTORE
+from hhel_analysis.bag import TYPESTORE, BagWriter
 from hhel_analysis.bag_reader import bag_summary
 from hhel_analysis.metrics import compute_metrics
 from hhel_analysis.reference_bag import run_reference_bag
 from hhel_msgs_py import contract
+from hhel_msgs_py.cdr import CDR_MESSAGES
 from hhel_spec.runner import stack_wiring
 
 
@@ -127,3 +130,29 @@ def test_graph_and_reference_bags_hold_the_same_messages(composed_runs, rails, t
     assert {t: s.type_name for t, s in graph_summary.topics.items() if t not in graph_only()} == {
         t: s.type_name for t, s in reference_summary.topics.items()}
     assert_same_messages(composed_runs["smes-ablf"] / "bag", reference_bag)
+
+
+def test_a_bag_is_written_byte_for_byte_as_rosbags_writes_it(tmp_path, monkeypatch):
+    """BagWriter frames message records and chunks itself (hhel_analysis.mcap_chunk): its .mcap
+    file is the one rosbags' McapWriter.write and close_chunk make of the same messages, with
+    chunks closed at the same sizes (a dozen chunks of three topics, messages of three sizes)."""
+    truth = {key: (0.1, -2.5e-17, 1e300) for key in contract.TRUTH_FIELDS}
+    messages = [(topic, contract.log_time(data), data) for k in range(3000) for topic, data in (
+        (contract.CLOCK, CDR_MESSAGES.clock(k, 1000.0)),
+        ("/axle2/motor_state", CDR_MESSAGES.motor_state(2, k, 1000.0, k / 7, -k / 3)),
+        (contract.TRUTH, CDR_MESSAGES.truth(k, 1000.0, truth, ("dry", "wet", "snow" if k % 2 else "x"))))]
+
+    def written(name: str) -> bytes:
+        bag = BagWriter(tmp_path / name / "bag")  # the same name: the summary holds it
+        for topic, log_time, data in messages:
+            bag.add_topic(topic, contract.message_type(topic))
+            bag.write(topic, log_time, data)
+        assert bag.close()
+        return (tmp_path / name / "bag" / "bag.mcap").read_bytes()
+
+    ours = written("ours")
+    monkeypatch.setattr(bag_module, "append_message", lambda storage, channel, log_time, data: storage.write(
+        SimpleNamespace(id=channel), log_time, data))
+    monkeypatch.setattr(bag_module, "close_chunk", lambda storage: storage.close_chunk())
+    assert written("rosbags") == ours
+    assert len(ours) > 12 * bag_module.CHUNK_SIZE
