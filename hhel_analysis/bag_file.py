@@ -3,14 +3,15 @@ closed, or recovered (hhel_analysis.recover).
 
 rosbags' MCAP writer (rosbags 0.11, `McapWriter`) writes its file through `storage.bio`, a
 buffered file it opens itself: messages go into a chunk in memory, and the file gets only whole
-chunks (~64 KiB, bag.CHUNK_SIZE, each followed by its message indexes) and, at close, the summary. A buffered
-file that failed half-way (no space, a read-only or failing file system) holds bytes that may or
-may not reach the disk later. McapFile takes its place: unbuffered (each write goes to the
-kernel at once: a chunk with its message indexes in one, hhel_analysis.mcap_chunk; the summary
-at close as rosbags writes it, a few calls per record), so the bytes on disk are known exactly
-and the file can be cut back to the end of its last complete chunk. Its own read-write descriptor stays open until the bag is done: on
-Linux a removed file stays writable through it, so a bag whose folder was removed is still
-closed, then copied into the folder made anew.
+chunks (~64 KiB, bag.CHUNK_SIZE, each followed by its message indexes) and, at close, the
+summary. A buffered file that failed half-way (no space, a read-only or failing file system)
+holds bytes that may or may not reach the disk later. McapFile takes its place: unbuffered
+(each write goes to the kernel at once: a chunk with its message indexes in one,
+hhel_analysis.mcap_chunk; the summary at close as rosbags writes it, a few calls per record),
+so the bytes on disk are known exactly and the file can be cut back to the end of its last
+complete chunk. Its own read-write descriptor stays open until the bag is done: on Linux a
+removed file stays writable through it, so a bag whose folder was removed is still closed,
+then copied into the folder made anew.
 """
 
 from __future__ import annotations
