@@ -151,6 +151,11 @@ _PADDING = (b"", b"\x00\x00\x00", b"\x00\x00", b"\x00")
 which aligns as counting from the end of the 4-byte encapsulation header does)."""
 
 
+def _floats(values: Sequence[float]) -> list[float]:
+    """`values` as Python floats (a numpy array's at once)."""
+    return values.tolist() if hasattr(values, "tolist") else [float(value) for value in values]
+
+
 def _counted_string(text: str) -> bytes:
     """A CDR string without its alignment: uint32 length (with the NUL), the bytes, the NUL."""
     data = text.encode()
@@ -167,17 +172,41 @@ def _truth_head(axles: int) -> bytes:
     return writer.bytes()
 
 
+_NUL_AND_PADDING = tuple(b"\x00" + _PADDING[(offset + 1) % 4] for offset in range(4))
+"""A string's closing NUL and the zeros after it to the next 4-byte boundary, by the offset % 4
+of the NUL."""
+_LONGEST_REPR = 24
+"""The longest repr() of a float64 [characters], e.g. -2.2250738585072014e-308."""
+
+
 @functools.cache
-def _truth_status(axle: int, surface: str) -> tuple[bytes, tuple[bytes, ...], tuple[bytes, ...], tuple[bytes, ...]]:
+def _truth_keys() -> tuple[tuple[bytes, ...], ...]:
+    """For each TRUTH_FIELDS key, from a 4-byte boundary: the key as a counted string, the zeros
+    to the next boundary and the uint32 length of a value of n characters, by n."""
+    keys = []
+    for key in TRUTH_FIELDS:
+        text = _counted_string(key)
+        text += _PADDING[len(text) % 4]
+        keys.append(tuple(text + _UINT32.pack(n + 1) for n in range(_LONGEST_REPR + 1)))
+    return tuple(keys)
+
+
+@functools.cache
+def _truth_status(axle: int, surface: str) -> tuple[tuple[bytes, ...], bytes]:
     """The parts of axle N's status in /locomotive/truth on `surface` that do not change from
-    step to step: its level byte, then (each to be aligned to 4 bytes) the texts before its
-    first pair (name, message, hardware_id, pair count), each TRUTH_FIELDS key, and the last
-    pair ("surface", surface)."""
-    return (bytes((DIAGNOSTIC_OK,)),
-            (_counted_string(truth_status_name(axle)), _counted_string(surface), _counted_string(joint_name(axle)),
-             _UINT32.pack(len(TRUTH_FIELDS) + 1)),
-            tuple(_counted_string(key) for key in TRUTH_FIELDS),
-            (_counted_string("surface"), _counted_string(surface)))
+    step to step: its start (level OK, name, message, hardware_id, the pair count, with their
+    alignment) by the offset % 4 it starts at, and its last pair ("surface", surface) from a
+    4-byte boundary."""
+    before = (_counted_string(truth_status_name(axle)), _counted_string(surface), _counted_string(joint_name(axle)),
+              _UINT32.pack(len(TRUTH_FIELDS) + 1))
+    starts = []
+    for offset in range(4):
+        start = bytearray((DIAGNOSTIC_OK,))
+        for text in before:
+            start += _PADDING[(offset + len(start)) % 4] + text
+        starts.append(bytes(start))
+    key = _counted_string("surface")
+    return tuple(starts), key + _PADDING[len(key) % 4] + _counted_string(surface)
 
 
 class CdrBuilder:
@@ -255,21 +284,22 @@ class CdrBuilder:
               surfaces: Sequence[str]) -> bytes:
         """/locomotive/truth: per axle (surfaces[i] is axle i + 1's) its TRUTH_FIELDS (values[key][i],
         repr, exact) and its surface. Written as CdrWriter.status would write each status, from
-        the parts that stay the same while the surface does (_truth_head, _truth_status)."""
-        head = _truth_head(len(surfaces))
-        parts = [head[:4], _STAMP.pack(*stamp_of_step(step, control_rate)), head[12:]]
-        at = len(head)
-        columns = [[repr(float(value)) for value in values[key]] for key in TRUTH_FIELDS]
+        the parts that stay the same while the surface does (_truth_head, _truth_status,
+        _truth_keys), with a few appends per value: the plant's costliest message."""
+        buffer = bytearray(_truth_head(len(surfaces)))
+        _STAMP.pack_into(buffer, 4, *stamp_of_step(step, control_rate))
+        columns = [[repr(value).encode() for value in _floats(values[key])] for key in TRUTH_FIELDS]
+        keys = _truth_keys()
         for i, surface in enumerate(surfaces):
-            level, before, keys, surface_pair = _truth_status(i + 1, surface)
-            parts.append(level)
-            at += 1
-            pairs = [text for key, column in zip(keys, columns) for text in (key, _counted_string(column[i]))]
-            for text in (*before, *pairs, *surface_pair):
-                padding = _PADDING[at % 4]
-                parts += (padding, text)
-                at += len(padding) + len(text)
-        return b"".join(parts)
+            starts, surface_pair = _truth_status(i + 1, surface)
+            buffer += starts[len(buffer) % 4]
+            for key, column in zip(keys, columns):  # each key starts on a 4-byte boundary
+                text = column[i]
+                buffer += key[len(text)]
+                buffer += text
+                buffer += _NUL_AND_PADDING[len(buffer) % 4]
+            buffer += surface_pair
+        return bytes(buffer)
 
     def diagnostics(self, step: int, control_rate: float, axles: Sequence[AxleDiagnostic],
                     locomotive: int | None = None) -> bytes:
