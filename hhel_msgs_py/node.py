@@ -89,6 +89,8 @@ LATCHED_QOS = QoSProfile(
 )
 
 
+FAIL_SAFE_TEXT = contract.FAIL_SAFE.encode()
+"""The start of a fail-safe axle's /diagnostics message, as its bytes in a serialized array."""
 SUBSCRIBE_CHECK_PERIOD = 0.02
 """[s of wall-clock time] between two looks for the publishers of the topics not subscribed yet."""
 REPORT_ACK_TIMEOUT = 5.0
@@ -383,7 +385,11 @@ class HhelNode(Node):
     def _on_diagnostics(self, data: bytes, status_name: str) -> None:
         """Follow whether the plant has this node's axle in fail-safe (its status read from the
         serialized array: a DiagnosticArray of eight statuses built as Python messages by each of
-        the sixteen readers cost more than the plant's whole step)."""
+        the sixteen readers cost more than the plant's whole step). An array without the words
+        of a fail-safe anywhere has no axle in it: the common case, not read further (reading
+        this node's status took each reader 5-25 us, all sixteen a burst of ~0.3 ms)."""
+        if not self.fail_safe and FAIL_SAFE_TEXT not in data:
+            return
         message = read_status_message(data, status_name)
         if message is not None:
             self.fail_safe = message.startswith(contract.FAIL_SAFE)

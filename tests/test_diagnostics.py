@@ -5,7 +5,8 @@ the plants publish under exactly one locomotive and axle.
 
 The aggregator is emulated from its source (ros/diagnostics, diagnostic_aggregator:
 GenericAnalyzer::match and removeLeadingNameChaff; an AnalyzerGroup offers a status to each of
-its analyzers), on the statuses of short reference runs, which equal the graph's (test_bags.py)."""
+its analyzers), on the statuses of short reference runs, which equal the graph's (test_bags.py).
+A node follows its own axle's fail-safe in the serialized array."""
 
 from __future__ import annotations
 
@@ -20,7 +21,9 @@ from graph_helpers import CONFIG, short_reference_bag
 
 from hhel_analysis.bag_reader import read_messages
 from hhel_msgs_py import contract
-from hhel_msgs_py.convert import DIAGNOSTIC_OK, DIAGNOSTIC_WARN
+from hhel_msgs_py.cdr import CDR_MESSAGES
+from hhel_msgs_py.convert import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, DIAGNOSTIC_WARN, AxleDiagnostic
+from hhel_msgs_py.node import HhelNode
 from hhel_plant.health import HealthMonitor
 
 ANALYZERS = CONFIG / "diagnostics_analyzers.yaml"
@@ -133,3 +136,18 @@ def test_a_late_command_holds_its_axle_at_warn_until_the_periodic_report():
     warn, ok = [DIAGNOSTIC_WARN, DIAGNOSTIC_OK], [DIAGNOSTIC_OK, DIAGNOSTIC_OK]
     assert published == {2: warn, 100: warn, 101: ok, 102: warn, 200: warn, 201: ok, 300: ok}  # at most 3 a period
     assert list(health.late_commands) == [74, 0]
+
+
+@pytest.mark.parametrize("faulted", [(), (3,), (5,), (3, 5)])
+def test_a_node_follows_its_axles_fail_safe_in_the_serialized_array(faulted):
+    """HhelNode._on_diagnostics: axle 3's node is in fail-safe exactly while axle 3's status says
+    so (another axle's fail-safe is not its own), also when the array has no fail-safe at all
+    and is not read (its fast path)."""
+    follower = SimpleNamespace(fail_safe=False)
+    name = contract.drive_status_name(3)
+    for step, axles in enumerate((faulted, (), faulted)):
+        entries = [AxleDiagnostic(a, DIAGNOSTIC_ERROR if a in axles else DIAGNOSTIC_OK,
+                                  f"{contract.FAIL_SAFE}: controller died" if a in axles else "ok", ())
+                   for a in range(1, 9)]
+        HhelNode._on_diagnostics(follower, CDR_MESSAGES.diagnostics(step, 1000.0, entries), name)
+        assert follower.fail_safe == (3 in axles)
