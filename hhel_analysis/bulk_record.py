@@ -247,7 +247,7 @@ def decode_truth(payloads: Payloads, axles: list[int], control_rate: float, dese
 
 def read_truth(message, axle: int) -> tuple:
     """TRUTH_FIELDS values, then the surface, of axle N's status in a deserialized /locomotive/truth."""
-    values, surface = contract.read_truth(message)[axle]
+    values, surface = contract.axle_truth(contract.read_truth(message), axle)
     return (*(values[key] for key in contract.TRUTH_FIELDS), surface)
 
 

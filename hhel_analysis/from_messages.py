@@ -62,7 +62,7 @@ def record_from_messages(messages: dict[str, list], scenario: Scenario) -> RunRe
     """Rows for the steps up to the first whose truth is missing on some locomotive (or, in an
     older bag, on some axle: truth_topics) (a message lost, as a recorder on a starved real-time
     run loses them), at most the scenario's step count.
-    KeyError if a truth lacks the status of one of the scenario's axles."""
+    ValueError if a truth lacks the status of one of the scenario's axles."""
     rate = scenario.control_rate
     per_locomotive = scenario.locomotive.axle_count
     numbers = contract.locomotives(scenario.locomotive_count)
@@ -82,7 +82,7 @@ def record_from_messages(messages: dict[str, list], scenario: Scenario) -> RunRe
         creep_ref = get.get(contract.axle_topic(axle, contract.CREEP_REF, number), empty)
         command = get.get(contract.axle_topic(axle, contract.TORQUE_CMD, number), empty)
         for k in range(steps):
-            values, surface = truth_read[truth[number, axle]][k][axle]
+            values, surface = contract.axle_truth(truth_read[truth[number, axle]][k], axle)
             record.surface[k, i] = surface
             for name in ("omega_m", "mu", "creep_speed", "load_torque", "mu_max", "v_opt"):
                 getattr(record, name)[k, i] = values[name]

@@ -521,3 +521,10 @@ def read_truth(message) -> dict[int, tuple[dict[str, float], str]]:
             values = {kv.key: kv.value for kv in status.values}
             axles[int(name[4:-6])] = {key: float(values[key]) for key in TRUTH_FIELDS}, values["surface"]
     return axles
+
+
+def axle_truth(axles: dict[int, tuple[dict[str, float], str]], axle: int) -> tuple[dict[str, float], str]:
+    """Axle N's entry of read_truth; ValueError naming the status if the message has none."""
+    if axle not in axles:
+        raise ValueError(f"a truth message has no status {truth_status_name(axle)}")
+    return axles[axle]

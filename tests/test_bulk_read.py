@@ -224,7 +224,9 @@ def test_compressed_chunks_are_read_by_rosbags(bags, tmp_path):
     (at_step(contract.TRUTH, 7, reserialized(contract.TRUTH, lambda m: setattr(m.status[1].values[0], "value", "abc"))),
      "damaged message content: ValueError: could not convert string to float: 'abc'"),
     (at_step("/axle3/torque_cmd", 9, lambda data: [data[:20]]), "damaged bag: "),
-], ids=["a truth not a number", "a command cut short"])
+    (at_step(contract.TRUTH, 7, reserialized(contract.TRUTH, lambda m: m.status.pop(1))),
+     "damaged message content: ValueError: a truth message has no status axle2/truth"),
+], ids=["a truth not a number", "a command cut short", "a truth without an axle's status"])
 def test_damaged_messages_give_the_same_error(bags, tmp_path, damage, problem):
     bag = rewritten(bags["smes-ablf"], tmp_path / "damaged", damage)
     errors = []
