@@ -28,7 +28,7 @@ header (stamp_of_step / step_of_stamp), so the lock-step and the bags are exact.
 /locomotive/truth is for analysis and recording only: no controller or observer subscribes to it.
 It is one message per step for the whole locomotive, not one per axle, because only the recorder
 reads it: eight per-axle messages cost the plant eight publishes and the recorder eight
-deliveries a step (measured: about 8 % of a composed run's step, docs/performance.md).
+deliveries a step (measured: about 6 % of a composed + recorder step, docs/performance.md).
 The per-axle signals between nodes (hhel_core.signals) map to these topics (SIGNAL_TOPICS); who
 publishes and who subscribes each follows from the stack's wiring (topology). /locomotive/demand
 is in the graph only when the scenario has a demand schedule: otherwise d = +1 throughout, a
