@@ -306,12 +306,13 @@ def read_torque_command(message) -> tuple[float]:
 
 def record_from_payloads(payloads: dict[str, Payloads], scenario: Scenario, deserialize: Deserialize) -> RunRecord:
     """from_messages.record_from_messages of the same messages: rows for the steps up to the
-    first whose truth is missing on some locomotive, at most the scenario's step count; a message not
-    of its layout is read only where from_messages reads it."""
+    first whose truth is missing on some locomotive, at most the scenario's step count; a
+    message not of its layout is read only where from_messages reads it."""
     topics = decode_topics(payloads, scenario, deserialize)
     numbers = contract.locomotives(scenario.locomotive_count)
     columns = [(n, a) for n in numbers for a in range(1, scenario.locomotive.axle_count + 1)]
-    truth = [topics[truth_key(truth_topics(payloads, scenario.locomotive.axle_count, n)[a], a)] for n, a in columns]
+    sources = {n: truth_topics(payloads, scenario.locomotive.axle_count, n) for n in numbers}
+    truth = [topics[truth_key(sources[n][a], a)] for n, a in columns]
     k = np.arange(scenario.step_count)
     truth_rows = [t.rows(k) for t in truth]
     steps = min(int(np.argmax(rows < 0)) if np.any(rows < 0) else len(k) for rows in truth_rows)

@@ -2,13 +2,13 @@
 
 Same process layout as the composed graph (one rclpy context, one EventsExecutor), same topics,
 QoS, message sizes and hop count per step: the plant publishes /clock, the locomotive topics
-(/locomotive/truth among them) and per axle motor_state; each axle's observer forwards motor_state -> mu_hat, its
-seeker mu_hat -> creep_ref, its controller joins the five inputs of the step and sends
-torque_cmd; the plant takes the next step once every torque_cmd is in. An optional raw
-subscriber stands for the recorder (it receives everything and writes nothing). The bytes are
-the graph's own (hhel_msgs_py.cdr), with the step's stamp written into them, published as
-HhelNode.publish does (rclpy's publisher handle); nothing is
-computed, so the time per step is what ROS 2 in Python costs, the floor under the graph.
+(/locomotive/truth among them) and per axle motor_state; each axle's observer forwards
+motor_state -> mu_hat, its seeker mu_hat -> creep_ref, its controller joins the five inputs of
+the step and sends torque_cmd; the plant takes the next step once every torque_cmd is in. An
+optional raw subscriber stands for the recorder (it receives everything and writes nothing).
+The bytes are the graph's own (hhel_msgs_py.cdr), with the step's stamp written into them,
+published as HhelNode.publish does (rclpy's publisher handle); nothing is computed, so the time
+per step is what ROS 2 in Python costs, the floor under the graph.
 
 Containers (`measure_floor(..., groups=...)`): the same nodes grouped into processes as the
 containers mode groups the graph's (the benchmark takes the groups from
