@@ -7,12 +7,16 @@ Endpoints and matches come from DDS discovery itself and are reliable. Node name
 separate topic (ros_discovery_info) whose samples can be overwritten under load, so a node may
 show its endpoints long before, or without, its name: readiness never waits for a name, it
 counts subscriptions. A reader the stack's topology names is waited for unless the graph shows
-it by name, with its publishers, as a node of someone else's that does not subscribe: a node of
-ours publishes /hhel/published (its loss report at shutdown) from its start and subscribes to
-everything its algorithm reads (each per-step topic once its graph shows the publisher,
-HhelNode.step_subscription); of any other node only what it has is waited for, once the graph has stopped
-changing (Settling). A node whose name has come but none of its publishers (its name and its
-endpoints travel apart) is not judged yet: it is waited for as one of ours.
+it by name as a node of someone else's (`foreign`) that does not subscribe: a node of ours
+publishes /hhel/published (its loss report at shutdown) before any other topic of its own and
+subscribes to everything its algorithm reads (each per-step topic once its graph shows the
+publisher, HhelNode.step_subscription); of any other node only what it has is waited for, once
+the graph has stopped changing (Settling). A node is judged by its own publishers only, those
+beyond the /rosout and /parameter_events that every node has: a participant's endpoints are
+discovered in the order they were made, so a node of ours that shows one of its own topics shows
+/hhel/published too. A node whose name has come with none of them (its name and its endpoints
+travel apart, and rclpy makes a node's parameter services between its /parameter_events and
+our /hhel/published) is not judged yet: it is waited for as one of ours.
 """
 
 from __future__ import annotations
@@ -28,6 +32,8 @@ from hhel_msgs_py import contract
 
 UNKNOWN_NAME = "_NODE_NAME_UNKNOWN_"
 """What rmw reports as the node of an endpoint whose node's name has not been discovered."""
+EVERY_NODES_TOPICS = frozenset({"/rosout", "/parameter_events"})
+"""What every rclpy or rclcpp node publishes from its creation on (rcl's log, the parameter events)."""
 SETTLE_TIME = 0.5
 """[s of wall-clock time] the graph must stay unchanged before a run starts (or an algorithm node
 publishes its first output): endpoints of a newly discovered node arrive over discovery one by
@@ -78,15 +84,18 @@ class GraphView:
         """The nodes that are hhel's own (they publish /hhel/published)."""
         return {fqn(i.node_name, i.node_namespace) for i in self.node.get_publishers_info_by_topic(contract.PUBLISHED)}
 
-    def shows_publishers(self, name: str) -> bool:
-        """The graph shows publishers of node `name` (FQN): its endpoints have come (every rclpy
-        or rclcpp node publishes /rosout and /parameter_events). A node whose name has come over
-        ros_discovery_info before its endpoints over discovery, as on a loaded machine, shows none."""
+    def foreign(self, name: str) -> bool:
+        """The graph shows node `name` (FQN) as someone else's: publishing a topic of its own
+        (beyond EVERY_NODES_TOPICS) and not /hhel/published, both read in one query (a node of
+        ours whose endpoints were still arriving showed /rosout and /parameter_events without
+        /hhel/published, on a loaded machine: the plant took it for a foreign node, and its bag
+        had no step 0)."""
         namespace, _, node_name = name.rpartition("/")
         try:
-            return bool(self.node.get_publisher_names_and_types_by_node(node_name, namespace or "/"))
+            shown = {topic for topic, _ in self.node.get_publisher_names_and_types_by_node(node_name, namespace or "/")}
         except NodeNameNonExistentError:
             return False
+        return bool(shown - EVERY_NODES_TOPICS) and contract.PUBLISHED not in shown
 
     def subscribers(self, topic: str) -> list:
         """TopicEndpointInfo of every subscription on `topic`."""
@@ -96,14 +105,13 @@ class GraphView:
         """FQNs of the publishers of `topic` (discovery may not have delivered every name yet)."""
         return [fqn(i.node_name, i.node_namespace) for i in self.node.get_publishers_info_by_topic(topic)]
 
-    def unready(self, publisher, readers: tuple[str, ...], present: set[str], ours: set[str]) -> tuple[Unready, tuple]:
+    def unready(self, publisher, readers: tuple[str, ...]) -> tuple[Unready, tuple]:
         """Why `publisher` may not publish yet without a reader missing its message, and what the
         graph showed on its topic (for Settling). Every reader of the topology (`readers`, node
-        FQNs) must have a subscription there, but one that the graph shows by name (in
-        `present`), with its publishers, as not hhel's (not in `ours`) and not subscribed; a
-        subscription whose node's name is unknown counts for any reader. Every subscription the
-        publisher can serve must be matched. Forgotten subscriptions (`forget`) count for no
-        reader, and neither among the publisher's matches."""
+        FQNs) must have a subscription there, but one the graph shows as `foreign` and not
+        subscribed; a subscription whose node's name is unknown counts for any reader. Every
+        subscription the publisher can serve must be matched. Forgotten subscriptions (`forget`)
+        count for no reader, and neither among the publisher's matches."""
         topic = publisher.topic_name
         infos = self.subscribers(topic)
         self.looked_at.update(tuple(i.endpoint_gid) for i in infos)
@@ -111,7 +119,7 @@ class GraphView:
         compatible = self.counted(servable_infos)
         names = [fqn(i.node_name, i.node_namespace) for i in compatible]
         anonymous = sum(UNKNOWN_NAME in name for name in names)
-        required = [r for r in readers if r in names or r not in present or r in ours or not self.shows_publishers(r)]
+        required = [r for r in readers if r in names or not self.foreign(r)]
         unsubscribed = [r for r in required if r not in names]
         matched = publisher.get_subscription_count() - (len(servable_infos) - len(compatible))
         state = Unready(topic, tuple(unsubscribed) if len(unsubscribed) > anonymous else (),

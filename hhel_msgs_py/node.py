@@ -461,11 +461,10 @@ class HhelNode(Node):
     def publisher_states(self, publishers) -> tuple[list[Unready], tuple]:
         """Why each of `publishers` may not publish yet (GraphView.unready, with the readers the
         topology gives it), and a signature of what the graph showed, for Settling."""
-        present, ours = self.graph.nodes(), self.graph.ours()
+        ours = self.graph.ours()
         states, seen = [], []
         for publisher in publishers:
-            state, shown = self.graph.unready(publisher, self.topology_readers.get(publisher.topic_name, ()), present,
-                                              ours)
+            state, shown = self.graph.unready(publisher, self.topology_readers.get(publisher.topic_name, ()))
             states.append(state)
             seen.append(shown)
         return states, (frozenset(ours), tuple(seen))

@@ -354,20 +354,33 @@ def group_of(command: str) -> str:
     return {"recorder": "/recorder", "axles": "/axle1..8/{controller,observer,seeker}"}[command]
 
 
-def test_a_node_of_ours_is_shown_as_ours_while_it_is_still_being_built(monkeypatch):
+@pytest.mark.parametrize("held", ["publishing /hhel/published", "loading its scenario"])
+def test_a_node_of_ours_is_never_shown_as_foreign_while_it_is_still_being_built(monkeypatch, held):
     """A reader of the topology that the graph shows by name is waited for unless it is someone
-    else's node (no /hhel/published publisher: hhel_msgs_py.graph). So a node of ours shows its
-    /hhel/published as soon as its name is in the graph, while its scenario is still being
-    loaded: a processes-mode run on a loaded machine once took step 0 while the recorder was
-    being built, and its bag had no step 0."""
-    loading, release = threading.Event(), threading.Event()
+    else's node (a topic of its own, no /hhel/published publisher: GraphView.foreign). A node of
+    ours held in its constructor, just before it publishes /hhel/published (its /rosout and
+    /parameter_events shown) or while its scenario is loaded (/hhel/published shown), is never
+    taken for one: processes-mode runs on a loaded machine took step 0 while the recorder was
+    being built so, and their bags had no step 0."""
+    holding, release = threading.Event(), threading.Event()
+
+    def hold() -> None:
+        holding.set()
+        release.wait(120)
 
     def slow_load(*args, **kwargs):
-        loading.set()
-        release.wait(120)
+        hold()
         return load_scenario(*args, **kwargs)
 
-    monkeypatch.setattr(hhel_node, "load_scenario", slow_load)
+    def slow_publisher(node, kind, topic, *args, **kwargs):
+        if topic == contract.PUBLISHED:
+            hold()
+        return rclpy.node.Node.create_publisher(node, kind, topic, *args, **kwargs)
+
+    if held == "loading its scenario":
+        monkeypatch.setattr(hhel_node, "load_scenario", slow_load)
+    else:
+        monkeypatch.setattr(hhel_node.HhelNode, "create_publisher", slow_publisher)
     with reserve_domain_id() as reservation:
         for key, value in isolated_environment(reservation.domain_id).items():
             monkeypatch.setenv(key, value)
@@ -380,12 +393,14 @@ def test_a_node_of_ours_is_shown_as_ours_while_it_is_still_being_built(monkeypat
         probe = rclpy.create_node("probe", context=contexts[0])
         try:
             builder.start()
-            assert loading.wait(60)
-            graph, deadline, shown = GraphView(probe), time.monotonic() + 30, (False, False)
-            while time.monotonic() < deadline and shown != (True, True):
-                shown = ("/axle1/observer" in graph.nodes(), "/axle1/observer" in graph.ours())
+            assert holding.wait(60)
+            graph, deadline, judged = GraphView(probe), time.monotonic() + 30, []
+            while time.monotonic() < deadline and len(judged) < 20:
+                if "/axle1/observer" in graph.nodes() and graph.node.get_publisher_names_and_types_by_node(
+                        "observer", "/axle1"):
+                    judged.append(graph.foreign("/axle1/observer"))
                 time.sleep(0.05)
-            assert shown == (True, True) and not built  # in the graph as hhel's, its constructor still waiting
+            assert len(judged) == 20 and not any(judged) and not built  # its constructor still waiting
         finally:
             release.set()
             builder.join(120)
@@ -399,8 +414,10 @@ def test_a_reader_whose_name_came_before_its_endpoints_is_waited_for():
     """A node's name and its endpoints reach a graph apart (ros_discovery_info, DDS discovery):
     on a loaded machine an observer once saw /recorder by name with none of its endpoints, took
     it for someone else's node that does not read /axle2/mu_hat, published step 0 before the
-    recorder subscribed, and the bag had no step 0 of it. Such a reader is waited for; once the
-    graph shows its publishers without /hhel/published and it has not subscribed, it is not."""
+    recorder subscribed, and the bag had no step 0 of it; later a plant saw the recorder's
+    /rosout and /parameter_events without its /hhel/published, and lost step 0 so again. Such a
+    reader is waited for; once the graph shows a topic of its own without /hhel/published and it
+    has not subscribed, it is not."""
     shown: dict[str, list] = {"/recorder": []}
 
     def publishers_of(name, namespace):
@@ -413,14 +430,15 @@ def test_a_reader_whose_name_came_before_its_endpoints_is_waited_for():
                                      get_publisher_names_and_types_by_node=publishers_of))
     publisher = SimpleNamespace(topic_name="/axle2/mu_hat", qos_profile=hhel_node.STEP_QOS,
                                 get_subscription_count=lambda: 0)
-    present, ours = {"/recorder", "/axle2/observer"}, {"/axle2/observer"}
-    state, _ = view.unready(publisher, ("/recorder",), present, ours)
-    assert state.unsubscribed == ("/recorder",)
-    shown["/recorder"] = [("/rosout", ["rcl_interfaces/msg/Log"])]
-    state, _ = view.unready(publisher, ("/recorder",), present, ours)
-    assert not state
-    state, _ = view.unready(publisher, ("/recorder",), present, ours | {"/recorder"})
-    assert state.unsubscribed == ("/recorder",)
+    every_nodes = [("/rosout", ["rcl_interfaces/msg/Log"]),
+                   ("/parameter_events", ["rcl_interfaces/msg/ParameterEvent"])]
+    for publishers in ([], every_nodes, every_nodes + [(contract.PUBLISHED, ["std_msgs/msg/String"])],
+                       every_nodes + [(contract.PUBLISHED, ["std_msgs/msg/String"]), ("/axle2/torque_cmd", ["x"])]):
+        shown["/recorder"] = publishers
+        assert view.unready(publisher, ("/recorder",))[0].unsubscribed == ("/recorder",)
+    assert view.unready(publisher, ("/not_yet_named",))[0].unsubscribed == ("/not_yet_named",)
+    shown["/recorder"] = every_nodes + [("/bag_status", ["std_msgs/msg/String"])]
+    assert not view.unready(publisher, ("/recorder",))[0]
 
 
 def test_a_dead_readers_subscription_does_not_stand_for_its_respawned_instance():
@@ -433,21 +451,22 @@ def test_a_dead_readers_subscription_does_not_stand_for_its_respawned_instance()
                                endpoint_gid=[gid] * 16)
 
     shown = [subscription(1)]
-    view = GraphView(SimpleNamespace(get_subscriptions_info_by_topic=lambda topic: list(shown)))
+    view = GraphView(SimpleNamespace(get_subscriptions_info_by_topic=lambda topic: list(shown),
+                                     get_publisher_names_and_types_by_node=lambda name, namespace: [
+                                         (contract.PUBLISHED, ["std_msgs/msg/String"])]))
     matched = [1]
     publisher = SimpleNamespace(topic_name="/axle1/motor_state", qos_profile=hhel_node.STEP_QOS,
                                 get_subscription_count=lambda: matched[0])
-    present = ours = {"/axle1/observer"}
-    assert not view.unready(publisher, ("/axle1/observer",), present, ours)[0]  # the dead one stands for it
+    assert not view.unready(publisher, ("/axle1/observer",))[0]  # the dead one stands for it
     view.forget([tuple([1] * 16)], 60.0)
-    assert view.unready(publisher, ("/axle1/observer",), present, ours)[0].unsubscribed == ("/axle1/observer",)
+    assert view.unready(publisher, ("/axle1/observer",))[0].unsubscribed == ("/axle1/observer",)
     shown.append(subscription(2))  # the respawned instance subscribes, not matched yet
-    state = view.unready(publisher, ("/axle1/observer",), present, ours)[0]
+    state = view.unready(publisher, ("/axle1/observer",))[0]
     assert state.unsubscribed == () and state.unmatched == 1
     matched[0] = 2
-    assert not view.unready(publisher, ("/axle1/observer",), present, ours)[0]
+    assert not view.unready(publisher, ("/axle1/observer",))[0]
     view.forget([tuple([1] * 16)], 0.0)  # the forgetting has lapsed: counted again
-    assert view.unready(publisher, ("/axle1/observer",), present, ours)[0].unmatched == 0
+    assert view.unready(publisher, ("/axle1/observer",))[0].unmatched == 0
 
 
 @pytest.mark.parametrize("state", ["waiting", "running"])
