@@ -76,10 +76,6 @@ class GraphView:
         now = time.monotonic()
         return [i for i in infos if self.stale.get(tuple(i.endpoint_gid), now) <= now]
 
-    def nodes(self) -> set[str]:
-        """FQNs of every node in the domain."""
-        return {fqn(name, namespace) for name, namespace in self.node.get_node_names_and_namespaces()}
-
     def ours(self) -> set[str]:
         """The nodes that are hhel's own (they publish /hhel/published)."""
         return {fqn(i.node_name, i.node_namespace) for i in self.node.get_publishers_info_by_topic(contract.PUBLISHED)}

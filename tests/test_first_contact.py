@@ -396,8 +396,8 @@ def test_a_node_of_ours_is_never_shown_as_foreign_while_it_is_still_being_built(
             assert holding.wait(60)
             graph, deadline, judged = GraphView(probe), time.monotonic() + 30, []
             while time.monotonic() < deadline and len(judged) < 20:
-                if "/axle1/observer" in graph.nodes() and graph.node.get_publisher_names_and_types_by_node(
-                        "observer", "/axle1"):
+                shown = "/axle1/observer" in probe.get_fully_qualified_node_names()
+                if shown and probe.get_publisher_names_and_types_by_node("observer", "/axle1"):
                     judged.append(graph.foreign("/axle1/observer"))
                 time.sleep(0.05)
             assert len(judged) == 20 and not any(judged) and not built  # its constructor still waiting
@@ -508,7 +508,7 @@ def test_an_algorithm_node_holding_its_first_output_forgets_a_dead_readers_subsc
             faults.publish(String(data=contract.fault_text("/axle1/seeker", "exited", -9)))
             if state == "waiting":
                 assert seeker_counted(False)
-                assert "/axle1/seeker" in observer.graph.nodes()  # still there, not counted
+                assert "/axle1/seeker" in observer.get_fully_qualified_node_names()  # still there, not counted
             else:
                 deadline = time.monotonic() + 1.0
                 while time.monotonic() < deadline:
