@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -116,14 +117,14 @@ def node_pid(domain_id: int, module: str, namespace: str = "") -> int:
     raise AssertionError(f"no process {module} {namespace} in domain {domain_id}")
 
 
-def wait_for_sim_time(domain_id: int, seconds: float, timeout: float = 300.0, hold: int | None = None) -> None:
+def wait_for_sim_time(domain_id: int, seconds: float, timeout: float = 300.0, hold: Sequence[int] = ()) -> None:
     """Return once the run on `domain_id` publishes a /clock at or past `seconds` of sim time.
 
-    With `hold`, the PID of a node process that the plant waits for in lock-step and that the
-    caller has SIGSTOPped before step 0: the probe lets it go (SIGCONT) once it sees the plant's
+    With `hold`, the PIDs of node processes that the plant waits for in lock-step and that the
+    caller has SIGSTOPped before step 0: the probe lets them go (SIGCONT) once it sees the plant's
     /clock publisher, so however slowly the probe starts on a loaded machine it cannot miss the
-    time, and stops it again (SIGSTOP) as soon as it sees `seconds`: the plant then waits for
-    it, and the sim time stays there until the caller acts (lateness is no fault in lock-step)."""
+    time, and stops them again (SIGSTOP) as soon as it sees `seconds`: the plant then waits for
+    them, and the sim time stays there until the caller acts (lateness is no fault in lock-step)."""
     script = (
         "import os, signal, sys, time, rclpy\n"
         "from rclpy.qos import QoSProfile, ReliabilityPolicy\n"
@@ -131,15 +132,15 @@ def wait_for_sim_time(domain_id: int, seconds: float, timeout: float = 300.0, ho
         "rclpy.init(); node = rclpy.create_node('sim_time_probe'); seen = [0.0]\n"
         "node.create_subscription(Clock, '/clock', lambda m: seen.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9),"
         " QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))\n"
-        f"hold = {hold!r}\n"
-        "while hold is not None and node.count_publishers('/clock') == 0:\n"
+        f"hold = {list(hold)!r}\n"
+        "while hold and node.count_publishers('/clock') == 0:\n"
         "    rclpy.spin_once(node, timeout_sec=0.05)\n"
-        "if hold is not None:\n"
-        "    os.kill(hold, signal.SIGCONT)\n"
+        "for pid in hold:\n"
+        "    os.kill(pid, signal.SIGCONT)\n"
         f"while seen[0] < {seconds}:\n"
         "    rclpy.spin_once(node, timeout_sec=0.05)\n"
-        "if hold is not None:\n"
-        "    os.kill(hold, signal.SIGSTOP)\n"
+        "for pid in hold:\n"
+        "    os.kill(pid, signal.SIGSTOP)\n"
     )
     subprocess.run([sys.executable, "-c", script], env=isolated_environment(domain_id), check=True, timeout=timeout)
 
@@ -163,26 +164,29 @@ def communicate_all(runs: list[subprocess.Popen], timeout: float = 600.0) -> lis
         return list(pool.map(lambda run: run.communicate(timeout=timeout), runs))
 
 
-def run_with_kill(out: Path, scenario: Path, module: str, namespace: str, at: float,
+def run_with_kill(out: Path, scenario: Path, targets: list[tuple[str, str]], at: float,
                   *args: str, alone: bool = True, analysed: bool = False) -> tuple[int, str, str]:
-    """A run of `scenario` into `out` (--expect-faults and `args`) whose node `module` of
-    `namespace` is SIGKILLed at `at` s of sim time, however loaded the machine (the node is held
-    from its start until the probe is up, and at `at` until it is killed): its exit code, stdout,
-    stderr. The node runs `alone` in its own process as in processes mode, the others in
-    containers (the same supervision of a node process, at about 40 % of processes mode's CPU:
-    measured 12.7 s against 31.4 s for a 3 s run of four axles); else the run is in processes
-    mode, or as `args` choose. The bag is `analysed` (timeseries.csv, metrics, figures) only if
-    asked: the tests read the bag, run.json and what the orchestrator prints."""
-    name = module.rpartition(".")[2]
-    processes = ("--mode", "containers", "--alone", f"{namespace}/{name}") if alone else ("--mode", "processes")
+    """A run of `scenario` into `out` (--expect-faults and `args`) whose node processes `targets`,
+    each (module, namespace), are SIGKILLed at `at` s of sim time, however loaded the machine
+    (each is held from its start until the probe is up, and at `at` until it is killed): its exit
+    code, stdout, stderr. The nodes run `alone`, each in its own process as in processes mode,
+    the others in containers (the same supervision of a node process, at about 40 % of processes
+    mode's CPU: measured 12.7 s against 31.4 s for a 3 s run of four axles); else the run is in
+    processes mode, or as `args` choose. The bag is `analysed` (timeseries.csv, metrics, figures)
+    only if asked: the tests read the bag, run.json and what the orchestrator prints."""
+    nodes = [f"{namespace}/{module.rpartition('.')[2]}" for module, namespace in targets]
+    processes = ("--mode", "containers", "--alone", *nodes) if alone else ("--mode", "processes")
     analysis = () if analysed else ("--no-analysis",)
     run = start_run(out, *processes, "--scenario", str(scenario), "--expect-faults", *analysis, *args)
     try:
         domain_id = read_domain(run)
-        target = started_node_pid(domain_id, module, namespace)
-        os.kill(target, signal.SIGSTOP)  # the run waits for it until the probe is up (wait_for_sim_time)
-        wait_for_sim_time(domain_id, at, hold=target)
-        os.kill(target, signal.SIGKILL)
+        pids = []
+        for module, namespace in targets:
+            pids.append(started_node_pid(domain_id, module, namespace))
+            os.kill(pids[-1], signal.SIGSTOP)  # the run waits for it until the probe is up (wait_for_sim_time)
+        wait_for_sim_time(domain_id, at, hold=pids)
+        for pid in pids:
+            os.kill(pid, signal.SIGKILL)
         stdout, stderr = run.communicate(timeout=600)
     finally:
         if run.poll() is None:

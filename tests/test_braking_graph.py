@@ -56,7 +56,7 @@ def test_braking_graph_equals_the_reference(tmp_path, name, stack, changes):
 def test_a_controller_killed_mid_brake_leaves_a_ramped_down_brake_without_wheel_lock(tmp_path):
     scenario = short_braking(tmp_path / "braking.yaml", "braking", 2.0,
                              schedule=[{"start": 0.0, "surface": "dry"}, {"start": 0.6, "surface": "wet"}])
-    code, out, err = run_with_kill(tmp_path / "run", scenario, "controller", "/axle1", 0.8)
+    code, out, err = run_with_kill(tmp_path / "run", scenario, [("controller", "/axle1")], 0.8)
     assert code == 0, err
     [fault] = json.loads((tmp_path / "run" / "run.json").read_text())["faults"]
     assert fault["axle"] == 1 and "/axle1/controller exited with code -9" in fault["reason"]

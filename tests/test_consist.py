@@ -218,7 +218,7 @@ def test_a_dead_controller_faults_its_own_locomotive_only(tmp_path):
     that axle of locomotive 2 goes to the fail-safe ramp, the train's status names locomotive 2,
     locomotive 1 runs on untouched by any fault, and the run ends normally."""
     scenario = shortened_scenario("consist", tmp_path / "small.yaml", 2.0, {"axle_count": 2})
-    code, out, err = run_with_kill(tmp_path / "run", scenario, "controller", "/loco2/axle1", 0.8, analysed=True)
+    code, out, err = run_with_kill(tmp_path / "run", scenario, [("controller", "/loco2/axle1")], 0.8, analysed=True)
     assert code == 0, err
     faults = json.loads((tmp_path / "run" / "run.json").read_text())["faults"]
     assert [(f["locomotive"], f["axle"]) for f in faults] == [(2, 1)]

@@ -77,7 +77,7 @@ def test_killed_container_fails_its_axles_safe_then_is_respawned(tmp_path):
     run on meanwhile: on a loaded machine 1.4 s of sim time were once too few, and on a quiet
     one 2.4 s: its axles back at step 2888 of 3000, 1.8 s of wall time after the kill)."""
     scenario = shortened_scenario("paper", tmp_path / "five.yaml", 5.0, {"axle_count": AXLES})
-    code, out, err = run_with_kill(tmp_path / "run", scenario, "hhel_bringup.container", "/axle3", KILL_AT,
+    code, out, err = run_with_kill(tmp_path / "run", scenario, [("hhel_bringup.container", "/axle3")], KILL_AT,
                                    "--mode", "containers", "--respawn", alone=False)
     assert code == 0, err
     run = json.loads((tmp_path / "run" / "run.json").read_text())

@@ -1,10 +1,10 @@
 """Faults in the graph, injected for real: a node process SIGKILLed mid-run.
 
-Each of an axle's three nodes (observer, seeker, controller) is killed in its own run, the node
-alone in its process and the others in two containers (run_with_kill): the killed axle goes to
-the fail-safe torque ramp with ERROR on /diagnostics naming its node, the other axles run on;
---respawn hands the axle back to a new process without a skid (the axle's surviving nodes
-cold-start too); with --on-fault stop the run ends cleanly; the bag keeps every message around
+Each of an axle's three nodes (observer, seeker, controller) is killed, on axles 2, 3 and 4 of one
+run, each node alone in its process and the others in two containers (run_with_kill): each
+killed axle goes to the fail-safe torque ramp with ERROR on /diagnostics naming its node, axle 1
+runs on; --respawn hands each axle back to a new process without a skid (the axle's surviving
+nodes cold-start too); with --on-fault stop the run ends cleanly; the bag keeps every message around
 the fault.
 """
 
@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,28 +24,34 @@ from hhel_analysis.bag_reader import bag_summary, read_messages, read_run
 from hhel_msgs_py import contract
 from hhel_plant.failsafe import FailSafeSettings
 from hhel_plant.health import SKID_MARGIN
+from hhel_spec.record import RunRecord
 from hhel_spec.runner import run_reference
-from hhel_spec.scenario import load_scenario
+from hhel_spec.scenario import Scenario, load_scenario
 
 KILL_AT = 1.5  # s of sim time
 AXLES = 4
 """Axles of the runs: four are enough to show a fault staying on its own axle."""
 
 
-RESPAWNED_DURATION = 6.0
-"""[s] Sim time of a run whose killed node is respawned: it must be back, and its axle handed back,
-before the end. That takes the new process 2.5-3 s of wall time (about 1.1 s to start, then its
-readiness), and the rest of the graph does not wait for it: on a host at full pace the 2.5 s
-after the kill of a 4 s run (once 1.5 s of a 3 s run) went by in 2.5 s of wall time, too few."""
+RESPAWNED = {2: ("observer", contract.MU_HAT), 3: ("seeker", contract.CREEP_REF),
+             4: ("controller", contract.TORQUE_CMD)}
+"""Axle -> the node killed in the respawn run (one of each of an axle's three nodes) and its output."""
+RESPAWNED_DURATION = 8.0
+"""[s] Sim time of the respawn run: its killed nodes must be back, and their axles handed back,
+before the end. That takes a new process 2.5-3 s of wall time (about 1.1 s to start, then its
+readiness), more with three starting at once, and the rest of the graph does not wait for them:
+on a host at full pace the 2.5 s after the kill of a 4 s run (once 1.5 s of a 3 s run) went by in
+2.5 s of wall time, too few for one."""
 
 
-def run_killing(tmp_path, module: str, namespace: str, *args: str, duration: float = 3.0, analysed: bool = False):
+def run_killing(tmp_path, targets: list[tuple[str, str]], *args: str, duration: float = 3.0,
+                analysed: bool = False):
     """A paper run of `duration` [s] with AXLES axles on dry rail throughout (the paper's first
-    5 s), node `module` of `namespace` alone in its process and SIGKILLed at KILL_AT: exit code,
-    stdout, stderr, the scenario's path."""
+    5 s), each node of `targets` (module, namespace) alone in its process and SIGKILLed at
+    KILL_AT: exit code, stdout, stderr, the scenario's path."""
     scenario = shortened_scenario("paper", tmp_path / "short.yaml", duration, {"axle_count": AXLES},
                                   surfaces={0.0: "dry"})
-    return *run_with_kill(tmp_path / "run", scenario, module, namespace, KILL_AT, *args, analysed=analysed), scenario
+    return *run_with_kill(tmp_path / "run", scenario, targets, KILL_AT, *args, analysed=analysed), scenario
 
 
 def steps_of(bag, *topics: str) -> dict[str, list[int]]:
@@ -52,57 +60,95 @@ def steps_of(bag, *topics: str) -> dict[str, list[int]]:
     return {topic: sorted(contract.step_of(m, 1000.0) for m in messages[topic]) for topic in topics}
 
 
-@pytest.mark.parametrize("module,node,output", [("observer", "observer", contract.MU_HAT),
-                                                ("seeker", "seeker", contract.CREEP_REF),
-                                                ("controller", "controller", contract.TORQUE_CMD)])
-def test_killed_node_fail_safe_then_respawned_without_skid(tmp_path, module, node, output):
-    code, out, err, scenario_path = run_killing(tmp_path, module, "/axle3", "--respawn", duration=RESPAWNED_DURATION)
+@dataclass(frozen=True)
+class Respawned:
+    """The respawn run (respawned) and what its tests read of it."""
+
+    folder: Path
+    scenario: Scenario
+    stdout: str
+    faults: dict[int, dict]
+    """Axle -> its entry of run.json's faults."""
+    record: RunRecord
+    dither: float
+    """[m/s] The SMES's largest creep speed above v_opt in an undisturbed run of the scenario."""
+
+
+@pytest.fixture(scope="module")
+def respawned(tmp_path_factory) -> Respawned:
+    """One run with --respawn of RESPAWNED_DURATION in which the nodes of RESPAWNED, each alone in
+    its process, are SIGKILLed at KILL_AT, axle 1 left alone: each fault stays on its own axle,
+    and three at once are handled as one is. (Three runs of one kill each took 27-32 s apiece on
+    a slow host.)"""
+    folder = tmp_path_factory.mktemp("respawned")
+    targets = [(node, f"/axle{axle}") for axle, (node, _) in RESPAWNED.items()]
+    code, out, err, path = run_killing(folder, targets, "--respawn", duration=RESPAWNED_DURATION)
     assert code == 0, err
-    run = json.loads((tmp_path / "run" / "run.json").read_text())
-    [fault] = run["faults"]
-    assert fault["axle"] == 3 and f"/axle3/{node} exited with code -9" in fault["reason"]
-    assert fault["resumed_step"] is not None and fault["resumed_step"] > fault["step"] >= KILL_AT * 1000 - 50
-    assert "faults: axle 3 fail-safe from step" in out
-    bag = tmp_path / "run" / "bag"
+    faults = json.loads((folder / "run" / "run.json").read_text())["faults"]
+    scenario = load_scenario(str(path))
+    undisturbed = run_reference(scenario, "smes-ablf", "ntsmo").record
+    dither = float(np.max(undisturbed.creep_speed - undisturbed.v_opt))
+    return Respawned(folder / "run", scenario, out, {fault["axle"]: fault for fault in faults},
+                     read_run(folder / "run" / "bag").record, dither)
+
+
+def test_the_respawn_run_keeps_every_plant_message_and_the_undisturbed_axle(respawned):
+    assert sorted(respawned.faults) == sorted(RESPAWNED)
+    bag = respawned.folder / "bag"
     summary = bag_summary(bag)
     assert summary.count_differences() == {} and "back under control" in summary.info["hhel.outcome"]
-    # every plant message of every step, before, during and after the fault
+    # every plant message of every step, before, during and after the faults
     plant_topics = (contract.CLOCK, *(contract.axle_topic(a, contract.MOTOR_STATE) for a in range(1, AXLES + 1)))
-    steps = steps_of(bag, contract.axle_topic(3, output), *plant_topics)
+    steps = steps_of(bag, *plant_topics)
     for topic in plant_topics:
         assert steps[topic] == list(range(round(RESPAWNED_DURATION * 1000) + 1)), topic
+    # ERROR on /diagnostics naming only the killed axles' drives
+    errors = {s.name for d in read_messages(bag, {contract.DIAGNOSTICS})[contract.DIAGNOSTICS]
+              for s in d.status if s.level == 2}
+    assert errors == {contract.drive_status_name(axle) for axle in RESPAWNED}
+    # axle 1 kept its controller throughout
+    periods = json.loads((respawned.folder / "run.json").read_text())["commands"]["fail_safe_periods"]
+    assert periods[0] == 0 and all(periods[axle - 1] > 0 for axle in RESPAWNED)
+
+
+@pytest.mark.parametrize("axle", sorted(RESPAWNED), ids=[node for node, _ in RESPAWNED.values()])
+def test_killed_node_fail_safe_then_respawned_without_skid(respawned, axle):
+    node, output = RESPAWNED[axle]
+    fault = respawned.faults[axle]
+    assert f"/axle{axle}/{node} exited with code -9" in fault["reason"]
+    assert fault["resumed_step"] is not None and fault["resumed_step"] > fault["step"] >= KILL_AT * 1000 - 50
+    assert "faults: axle 2 fail-safe" in respawned.stdout  # one line, the faults in the order of the axles
+    assert f"axle {axle} fail-safe from step {fault['step']}: " in respawned.stdout
+    bag = respawned.folder / "bag"
     # the dead node's messages up to its death and the new one's from its start: one gap
-    published = steps[contract.axle_topic(3, output)]
+    published = steps_of(bag, contract.axle_topic(axle, output))[contract.axle_topic(axle, output)]
     gaps = [(a, b) for a, b in zip(published, published[1:]) if b != a + 1]
     # (the plant learns of the death a few steps after it; the last messages of a SIGKILLed
     # publisher may die with it)
     assert len(gaps) == 1 and gaps[0][0] >= fault["step"] - 10 and gaps[0][1] < fault["resumed_step"]
-    # ERROR on /diagnostics naming the axle's dead node, the others not in error
-    errors = [(s.name, s.message) for d in read_messages(bag, {contract.DIAGNOSTICS})[contract.DIAGNOSTICS]
-              for s in d.status if s.level == 2]
-    assert errors and {name for name, _ in errors} == {contract.drive_status_name(3)}
-    assert all(m.startswith(f"fail-safe torque ramp-down: node /axle3/{node} exited") for _, m in errors)
-    record = read_run(bag).record
-    scenario = load_scenario(str(scenario_path))
+    # ERROR on /diagnostics for the axle's drive, naming its dead node
+    errors = [s.message for d in read_messages(bag, {contract.DIAGNOSTICS})[contract.DIAGNOSTICS]
+              for s in d.status if s.level == 2 and s.name == contract.drive_status_name(axle)]
+    assert errors and all(m.startswith(f"fail-safe torque ramp-down: node /axle{axle}/{node} exited") for m in errors)
+    record, column = respawned.record, axle - 1
     k0, k1 = fault["step"], fault["resumed_step"]
     # the fail-safe law: |T_m| ramps down at the documented rate, to zero, before the hand-back
-    applied = record.torque[k0:k1, 2]
-    ramp = FailSafeSettings().ramp_rate * scenario.control_period
+    applied = record.torque[k0:k1, column]
+    ramp = FailSafeSettings().ramp_rate * respawned.scenario.control_period
     assert np.all(np.diff(applied) <= 1e-9) and np.all(np.diff(applied) >= -ramp - 1e-9) and applied[-1] == 0.0
-    # no skid anywhere, and after the hand-back the creep stays inside the ABLF's barrier and within
-    # the SMES's own dither around v_opt of an undisturbed run
-    assert np.all(record.creep_speed < record.v_opt + SKID_MARGIN)
-    kb = scenario.gains["ablf"].kb
-    assert np.nanmax(record.creep_error[k1:, 2]) < kb
-    undisturbed = run_reference(scenario, "smes-ablf", "ntsmo").record
-    dither = np.max(undisturbed.creep_speed - undisturbed.v_opt)
-    assert np.max(record.creep_speed[k1:, 2] - record.v_opt[k1:, 2]) <= dither * 1.1
-    # the other axles kept their controller throughout
-    assert run["commands"]["fail_safe_periods"] == [0, 0, k1 - k0, 0]
+    # no skid, and after the hand-back the creep stays inside the ABLF's barrier and within the
+    # SMES's own dither around v_opt of an undisturbed run
+    assert np.all(record.creep_speed[:, column] < record.v_opt[:, column] + SKID_MARGIN)
+    kb = respawned.scenario.gains["ablf"].kb
+    assert np.nanmax(record.creep_error[k1:, column]) < kb
+    assert np.max(record.creep_speed[k1:, column] - record.v_opt[k1:, column]) <= respawned.dither * 1.1
+    # the axle's fail-safe periods are those of its own fault
+    periods = json.loads((respawned.folder / "run.json").read_text())["commands"]["fail_safe_periods"]
+    assert periods[column] == k1 - k0
 
 
 def test_stop_policy_ends_the_run_cleanly(tmp_path):
-    code, out, err, _ = run_killing(tmp_path, "controller", "/axle4", "--on-fault", "stop")
+    code, out, err, _ = run_killing(tmp_path, [("controller", "/axle4")], "--on-fault", "stop")
     assert code == 1, err
     assert "axle 4: node /axle4/controller exited with code -9 (fault policy stop)" in err
     summary = bag_summary(tmp_path / "run" / "bag")
@@ -114,7 +160,7 @@ def test_stop_policy_ends_the_run_cleanly(tmp_path):
 
 
 def test_killed_recorder_is_reported_and_its_bag_recovered(tmp_path):
-    code, out, err, _ = run_killing(tmp_path, "hhel_bringup.recorder", "", analysed=True)
+    code, out, err, _ = run_killing(tmp_path, [("hhel_bringup.recorder", "")], analysed=True)
     assert code == 1, err
     assert "/recorder exited with code -9 (SIGKILL): the bag is unfinished" in err
     assert "the recorder died: " in out and "bag: recovered" in out

@@ -148,7 +148,7 @@ def test_a_killed_sander_leaves_the_run_without_sand_until_its_respawn(tmp_path)
     no bogie sands meanwhile, the respawned node commands again; the run is degraded."""
     scenario = short_sanded(tmp_path / "sand.yaml", "leaf_patch_sand", 3.0,
                             patches=[{"start": 1.0, "length": 10.0, "surface": "leaf"}])
-    code, out, err = run_with_kill(tmp_path / "run", scenario, "hhel_msgs_py.sander", "/locomotive", KILL_AT,
+    code, out, err = run_with_kill(tmp_path / "run", scenario, [("hhel_msgs_py.sander", "/locomotive")], KILL_AT,
                                    "--respawn")
     assert code == 0, err
     [fault] = json.loads((tmp_path / "run" / "run.json").read_text())["faults"]

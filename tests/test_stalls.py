@@ -32,7 +32,7 @@ def stop_seeker(domain_id: int, seconds: float | None) -> int:
     `seconds` later (never if None). Its PID."""
     pid = started_node_pid(domain_id, "seeker", "/axle2")
     os.kill(pid, signal.SIGSTOP)
-    wait_for_sim_time(domain_id, STOP_AT, hold=pid)
+    wait_for_sim_time(domain_id, STOP_AT, hold=[pid])
     if seconds is not None:
         time.sleep(seconds)
         os.kill(pid, signal.SIGCONT)
