@@ -113,8 +113,8 @@ def graph_endpoints(domain_id: int, topics: dict[str, int]) -> dict[str, list[st
                 os.environ[key] = value
 
 
-INSPECTED_AXLES = 4
-"""Axles of the inspected processes-mode run: three interpreters each."""
+INSPECTED_AXLES = 2
+"""Axles of the inspected processes-mode run: three interpreters each (four axles took 23 s on a slow host)."""
 
 
 def test_running_graph_is_inspectable_and_ctrl_c_leaves_nothing(tmp_path):
@@ -124,7 +124,7 @@ def test_running_graph_is_inspectable_and_ctrl_c_leaves_nothing(tmp_path):
         domain_id = read_domain(run)
         # the echo tool, in another process, prints the live mu_hat like ros2 topic echo
         echo = subprocess.run(
-            [sys.executable, "-m", "hhel_msgs_py", "echo", "/axle3/mu_hat", "--once", "--timeout", "60"],
+            [sys.executable, "-m", "hhel_msgs_py", "echo", "/axle2/mu_hat", "--once", "--timeout", "60"],
             env=isolated_environment(domain_id), capture_output=True, text=True, timeout=120,
         )
         assert echo.returncode == 0, echo.stderr
@@ -132,9 +132,9 @@ def test_running_graph_is_inspectable_and_ctrl_c_leaves_nothing(tmp_path):
         printed = yaml.safe_load(echo.stdout[: -len("---\n")])
         assert set(printed) == {"header", "vector"} and isinstance(printed["vector"]["x"], float)
         # only the recorder reads the truth
-        subscribers = graph_endpoints(domain_id, {contract.TRUTH: 1, "/axle3/mu_hat": 3})
+        subscribers = graph_endpoints(domain_id, {contract.TRUTH: 1, "/axle2/mu_hat": 3})
         assert subscribers[contract.TRUTH] == [contract.RECORDER]
-        assert {"/axle3/seeker", "/axle3/controller"} <= set(subscribers["/axle3/mu_hat"])
+        assert {"/axle2/seeker", "/axle2/controller"} <= set(subscribers["/axle2/mu_hat"])
         children = [pid for pid in processes_of_domain(domain_id) if pid != run.pid]
         assert len(children) == 2 + 3 * INSPECTED_AXLES  # plant, recorder + (observer, seeker, controller) per axle
         os.killpg(run.pid, signal.SIGINT)
