@@ -15,10 +15,18 @@ $(STAMP): requirements.txt pyproject.toml
 
 venv: $(STAMP)
 
+# Each run and test first compiles the sources that changed (0.05 s when none did). Where
+# PYTHONDONTWRITEBYTECODE is set, as on this project's machine, no process would write its
+# .pyc, and each of a run's processes (a processes-mode run starts 8 to 26) would compile
+# hhel again: about 0.1 s of CPU each (0.47 -> 0.36 s to import the orchestrator).
+COMPILE := $(BIN)/python -m compileall -q $(wildcard hhel_*)
+
 run: $(STAMP)
+	$(COMPILE)
 	$(BIN)/python -m hhel_bringup.compare --scenario paper --stacks smes-ablf dac --out runs/paper --force
 
 test: $(STAMP)
+	$(COMPILE)
 	$(BIN)/ruff check .
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -n 2 --dist loadgroup -m 'not wall_clock'
