@@ -69,6 +69,10 @@ class Respawned:
     stdout: str
     faults: dict[int, dict]
     """Axle -> its entry of run.json's faults."""
+    fail_safe_periods: list[int]
+    """run.json's control periods in fail-safe, per axle."""
+    errors: list[tuple[str, str]]
+    """(name, message) of every ERROR status on /diagnostics."""
     record: RunRecord
     dither: float
     """[m/s] The SMES's largest creep speed above v_opt in an undisturbed run of the scenario."""
@@ -84,12 +88,15 @@ def respawned(tmp_path_factory) -> Respawned:
     targets = [(node, f"/axle{axle}") for axle, (node, _) in RESPAWNED.items()]
     code, out, err, path = run_killing(folder, targets, "--respawn", duration=RESPAWNED_DURATION)
     assert code == 0, err
-    faults = json.loads((folder / "run" / "run.json").read_text())["faults"]
+    run = json.loads((folder / "run" / "run.json").read_text())
+    bag = folder / "run" / "bag"
+    errors = [(s.name, s.message) for d in read_messages(bag, {contract.DIAGNOSTICS})[contract.DIAGNOSTICS]
+              for s in d.status if s.level == 2]
     scenario = load_scenario(str(path))
     undisturbed = run_reference(scenario, "smes-ablf", "ntsmo").record
     dither = float(np.max(undisturbed.creep_speed - undisturbed.v_opt))
-    return Respawned(folder / "run", scenario, out, {fault["axle"]: fault for fault in faults},
-                     read_run(folder / "run" / "bag").record, dither)
+    return Respawned(folder / "run", scenario, out, {fault["axle"]: fault for fault in run["faults"]},
+                     run["commands"]["fail_safe_periods"], errors, read_run(bag).record, dither)
 
 
 def test_the_respawn_run_keeps_every_plant_message_and_the_undisturbed_axle(respawned):
@@ -103,11 +110,9 @@ def test_the_respawn_run_keeps_every_plant_message_and_the_undisturbed_axle(resp
     for topic in plant_topics:
         assert steps[topic] == list(range(round(RESPAWNED_DURATION * 1000) + 1)), topic
     # ERROR on /diagnostics naming only the killed axles' drives
-    errors = {s.name for d in read_messages(bag, {contract.DIAGNOSTICS})[contract.DIAGNOSTICS]
-              for s in d.status if s.level == 2}
-    assert errors == {contract.drive_status_name(axle) for axle in RESPAWNED}
+    assert {name for name, _ in respawned.errors} == {contract.drive_status_name(axle) for axle in RESPAWNED}
     # axle 1 kept its controller throughout
-    periods = json.loads((respawned.folder / "run.json").read_text())["commands"]["fail_safe_periods"]
+    periods = respawned.fail_safe_periods
     assert periods[0] == 0 and all(periods[axle - 1] > 0 for axle in RESPAWNED)
 
 
@@ -127,8 +132,7 @@ def test_killed_node_fail_safe_then_respawned_without_skid(respawned, axle):
     # publisher may die with it)
     assert len(gaps) == 1 and gaps[0][0] >= fault["step"] - 10 and gaps[0][1] < fault["resumed_step"]
     # ERROR on /diagnostics for the axle's drive, naming its dead node
-    errors = [s.message for d in read_messages(bag, {contract.DIAGNOSTICS})[contract.DIAGNOSTICS]
-              for s in d.status if s.level == 2 and s.name == contract.drive_status_name(axle)]
+    errors = [message for name, message in respawned.errors if name == contract.drive_status_name(axle)]
     assert errors and all(m.startswith(f"fail-safe torque ramp-down: node /axle{axle}/{node} exited") for m in errors)
     record, column = respawned.record, axle - 1
     k0, k1 = fault["step"], fault["resumed_step"]
@@ -143,8 +147,7 @@ def test_killed_node_fail_safe_then_respawned_without_skid(respawned, axle):
     assert np.nanmax(record.creep_error[k1:, column]) < kb
     assert np.max(record.creep_speed[k1:, column] - record.v_opt[k1:, column]) <= respawned.dither * 1.1
     # the axle's fail-safe periods are those of its own fault
-    periods = json.loads((respawned.folder / "run.json").read_text())["commands"]["fail_safe_periods"]
-    assert periods[column] == k1 - k0
+    assert respawned.fail_safe_periods[column] == k1 - k0
 
 
 def test_stop_policy_ends_the_run_cleanly(tmp_path):
