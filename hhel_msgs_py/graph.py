@@ -22,6 +22,7 @@ our /hhel/published) is not judged yet: it is waited for as one of ours.
 from __future__ import annotations
 
 import time
+import weakref
 from collections.abc import Hashable, Iterable
 from dataclasses import dataclass
 
@@ -38,6 +39,13 @@ SETTLE_TIME = 0.5
 """[s of wall-clock time] the graph must stay unchanged before a run starts (or an algorithm node
 publishes its first output): endpoints of a newly discovered node arrive over discovery one by
 one, and a subscription still on its way would miss the first message."""
+OURS_SHARED_FOR = 0.01
+"""[s of wall-clock time] one look at the nodes of ours serves every node of the same context
+(a composed graph's 26) this long: rclpy builds a Python endpoint record with its QoS for each of
+/hhel/published's 27 publishers, 2.4 ms a look, and each algorithm node looks every 20 ms until
+its first output (0.48 s of CPU per composed start-up); discovery's own delays are far longer."""
+_ours_seen: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""Context -> (time.monotonic() of the look [s], the nodes of ours it showed)."""
 
 
 def servable(offered: QoSProfile, requested: QoSProfile) -> bool:
@@ -76,9 +84,16 @@ class GraphView:
         now = time.monotonic()
         return [i for i in infos if self.stale.get(tuple(i.endpoint_gid), now) <= now]
 
-    def ours(self) -> set[str]:
-        """The nodes that are hhel's own (they publish /hhel/published)."""
-        return {fqn(i.node_name, i.node_namespace) for i in self.node.get_publishers_info_by_topic(contract.PUBLISHED)}
+    def ours(self) -> frozenset[str]:
+        """The nodes that are hhel's own (they publish /hhel/published), as the graph showed them
+        at most OURS_SHARED_FOR ago."""
+        now = time.monotonic()
+        seen_at, names = _ours_seen.get(self.node.context, (-OURS_SHARED_FOR, frozenset()))
+        if now - seen_at >= OURS_SHARED_FOR:
+            names = frozenset(fqn(i.node_name, i.node_namespace)
+                              for i in self.node.get_publishers_info_by_topic(contract.PUBLISHED))
+            _ours_seen[self.node.context] = (now, names)
+        return names
 
     def foreign(self, name: str) -> bool:
         """The graph shows node `name` (FQN) as someone else's: publishing a topic of its own
