@@ -47,9 +47,9 @@ from hhel_analysis.analysis import AnalysedRun, analyse_bag, analysis_write_erro
 from hhel_analysis.bag_reader import BagError, bag_summary
 from hhel_analysis.recover import recover_bag
 from hhel_analysis.reference_bag import run_reference_bag
-from hhel_bringup.foxglove import DEFAULT_PORT, port_in_use
 from hhel_bringup.graph import EXIT_DEGRADED, EXIT_WRITE, GraphOptions, configure, run_graph
 from hhel_bringup.isolation import ENV_DOMAIN_ID
+from hhel_bringup.live_port import DEFAULT_PORT, port_in_use
 from hhel_bringup.progress import ProgressBar
 from hhel_msgs_py import contract
 from hhel_plant.node import FAULT_POLICIES

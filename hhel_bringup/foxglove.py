@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import socket
 import sys
 import threading
 
@@ -48,14 +47,13 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from hhel_analysis.bag import TYPESTORE
+from hhel_bringup.live_port import DEFAULT_PORT, port_in_use
 from hhel_msgs_py import contract
 from hhel_msgs_py.echo import message_class
 from hhel_msgs_py.graph import Settling
 from hhel_msgs_py.middleware import use_profile
 from hhel_msgs_py.node import catch_stop_signals
 
-DEFAULT_PORT = 8765
-"""Foxglove's default WebSocket port."""
 DISCOVERY_PERIOD = 0.5
 """Wall-clock period [s] of the search for new topics and of applying the clients' subscriptions."""
 EXCLUDED = ("/rosout", "/parameter_events")
@@ -66,15 +64,6 @@ LIVE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=contract.STEP_QOS_D
 LATCHED_LIVE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=contract.LATCHED_QOS_DEPTH,
                               reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-
-def port_in_use(host: str, port: int) -> bool:
-    """Whether a TCP server could not listen on host:port now."""
-    with socket.socket() as probe:
-        try:
-            probe.bind((host, port))
-        except OSError:
-            return True
-    return False
 
 
 def schema(type_name: str) -> foxglove.Schema:
