@@ -65,7 +65,6 @@ LATCHED_LIVE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=contract.LA
                               reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-
 def schema(type_name: str) -> foxglove.Schema:
     """The ros2msg schema of a message type, as the bag writer stores it (rosbags' generate_msgdef)."""
     text, _ = TYPESTORE.generate_msgdef(type_name, ros_version=2)

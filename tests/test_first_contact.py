@@ -27,6 +27,7 @@ from hhel_analysis.analysis import analyse_bag
 from hhel_analysis.bag_reader import bag_summary
 from hhel_bringup.isolation import ENV_LOCK_DIR, isolated_environment, reserve_domain_id
 from hhel_msgs_py import contract
+from hhel_msgs_py import graph as graph_module
 from hhel_msgs_py import node as hhel_node
 from hhel_msgs_py.algorithm import AlgorithmNode
 from hhel_msgs_py.graph import GraphView
@@ -518,3 +519,29 @@ def test_an_algorithm_node_holding_its_first_output_forgets_a_dead_readers_subsc
             for node in (observer, seeker, orchestrator):
                 node.destroy_node()
             rclpy.try_shutdown(context=context)
+
+
+def test_one_look_at_the_nodes_of_ours_serves_the_nodes_of_one_context(monkeypatch):
+    """GraphView.ours asks rclpy for /hhel/published's publishers once per OURS_SHARED_FOR for all
+    nodes of one context (a composed graph's 24 start-up checks asked every 20 ms each), and
+    again after it; a node of another context asks its own."""
+    class Context:
+        """A ROS context as the view keys it (hashable, weakly referenced)."""
+
+    now, asked = [100.0], []
+
+    def node(context: Context, name: str) -> SimpleNamespace:
+        def publishers(topic: str) -> list:
+            asked.append((name, topic))
+            return [SimpleNamespace(node_name=name, node_namespace="/axle1")]
+        return SimpleNamespace(context=context, get_publishers_info_by_topic=publishers)
+
+    monkeypatch.setattr(graph_module.time, "monotonic", lambda: now[0])
+    shared, other = Context(), Context()
+    first, second, apart = (GraphView(node(shared, "observer")), GraphView(node(shared, "seeker")),
+                            GraphView(node(other, "controller")))
+    assert first.ours() == second.ours() == {"/axle1/observer"}
+    assert apart.ours() == {"/axle1/controller"}
+    assert asked == [("observer", contract.PUBLISHED), ("controller", contract.PUBLISHED)]
+    now[0] += graph_module.OURS_SHARED_FOR
+    assert second.ours() == {"/axle1/seeker"} and len(asked) == 3
