@@ -19,10 +19,12 @@ RUN_FIELDS = {"mode", "recorded", "wall_s", "simulated_s", "real_time_factor", "
               "cycle_mean_ms", "step_p50_ms", "step_p99_ms", "step_mean_ms", "host_pace_ms"}
 
 
-@pytest.mark.wall_clock
 def test_benchmark_runs_and_writes_every_figure(tmp_path):
     """On a locomotive of two axles, 50 steps: runs that end soonest after they start (one without
-    a recorder, over before the orchestrator's monitor discovered the plant, once failed so)."""
+    a recorder, over before the orchestrator's monitor discovered the plant, once failed so). Its
+    figures are checked to be there, not for their values, so it runs beside the other tests (its
+    real-time runs expect faults): a busy machine changes only the values (passed beside two busy
+    loops, 56 s; 44 s alone)."""
     out = tmp_path / "bench.json"
     scenario = shortened_scenario("paper", tmp_path / "two.yaml", 0.05, {"axle_count": 2})
     command = [sys.executable, "-m", "hhel_bringup.bench", "--scenario", str(scenario), "--json", str(out),
