@@ -26,7 +26,7 @@ from hhel_analysis.bulk_record import record_from_payloads
 from hhel_analysis.from_messages import AXLE_TRUTH, record_from_messages, record_topics, truth_topics
 from hhel_analysis.mcap_payloads import Payloads, read_payloads
 from hhel_msgs_py import contract
-from hhel_spec.documents import YAML_ERRORS, ScenarioError
+from hhel_spec.documents import SAFE_LOADER, YAML_ERRORS, ScenarioError
 from hhel_spec.record import RunRecord
 from hhel_spec.scenario import Scenario, parse_scenario
 
@@ -37,10 +37,6 @@ READ_ERRORS = (
 CONTENT_ERRORS = (ValueError, KeyError, IndexError)
 """What the contract readers raise on a message whose bytes were damaged inside a sound container
 (rosbags writes no chunk checksums, so such damage reaches the message fields)."""
-
-
-SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-"""PyYAML's safe loader, libyaml's where PyYAML has it (a paper bag's metadata in 15 ms, not 120 ms)."""
 
 
 class BagError(Exception):
