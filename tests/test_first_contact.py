@@ -536,7 +536,7 @@ def test_one_look_at_the_nodes_of_ours_serves_the_nodes_of_one_context(monkeypat
             return [SimpleNamespace(node_name=name, node_namespace="/axle1")]
         return SimpleNamespace(context=context, get_publishers_info_by_topic=publishers)
 
-    monkeypatch.setattr(graph_module.time, "monotonic", lambda: now[0])
+    monkeypatch.setattr(graph_module, "time", SimpleNamespace(monotonic=lambda: now[0]))  # graph.py's clock only
     shared, other = Context(), Context()
     first, second, apart = (GraphView(node(shared, "observer")), GraphView(node(shared, "seeker")),
                             GraphView(node(other, "controller")))
