@@ -28,6 +28,7 @@ rosbag2 MCAP bag (hhel_analysis.bag), as `ros2 bag record -a -s mcap` would.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -45,7 +46,16 @@ from hhel_msgs_py.parameters import AXLES, Entry, Parameter
 from hhel_spec.scenario import Scenario
 
 DISCOVERY_PERIOD = 0.2
-"""Wall-clock period [s] of the search for new topics."""
+"""Wall-clock period [s] of the recorder's look at the graph: its bag still there, foreign
+publishers on the contract's topics, the graph's nodes (new topics, see TOPIC_LISTING_PERIOD)."""
+TOPIC_LISTING_PERIOD = 2.0
+"""[s] The longest the recorder goes without listing the graph's topics while its nodes stay the
+same (a node already there may open a topic). The listing holds the executor's thread and the GIL
+0.7-1.3 ms (the graph's ~100 topics; the nodes' names take 0.04 ms): five times a second, it made
+a real-time run late in the period after it half the time (docs/performance.md)."""
+SETTLE_TIME = 1.0
+"""[s] After the graph's nodes changed, topics are listed at every look for this long: a new
+node's publishers reach the graph after the node does."""
 
 
 class RecorderNode(HhelNode):
@@ -116,6 +126,9 @@ class RecorderNode(HhelNode):
         self.timing_topics = {t for t in self.latched if contract.split_locomotive(t)[1] == contract.TIMING}
         self.timings: dict[str, dict] = {}
         """/hhel/timing (a consist's /locoN/hhel/timing too) by topic: the refused commands."""
+        self.graph_nodes: frozenset[tuple[str, str]] = frozenset()
+        self.nodes_changed = self.topics_listed = -math.inf
+        """When the graph's nodes last changed, when its topics were last listed [s, time.monotonic]."""
         self.discovery = self.create_timer(DISCOVERY_PERIOD, self.discover, clock=self.steady)
 
     def _subscribe(self, topic: str, callback: Callable[[bytes], None], qos_profile: QoSProfile) -> None:
@@ -202,8 +215,7 @@ class RecorderNode(HhelNode):
 
     def discover(self) -> None:
         """Check that the bag's file is still there; note foreign publishers on the contract's
-        topics; subscribe raw to every new topic of a type rosbags knows, with QoS matching its
-        publishers."""
+        topics; look for new topics when due."""
         if self.bag is None:
             return
         if not self.bag.check():
@@ -215,6 +227,23 @@ class RecorderNode(HhelNode):
                          for i in self.get_publishers_info_by_topic(topic)}
                 if names - {publisher} and not any("_NODE_NAME_UNKNOWN_" in name for name in names):  # else next time
                     self.foreign.setdefault(topic, set()).update(names - {publisher})
+        if self.topics_due():
+            self.subscribe_new_topics()
+
+    def topics_due(self) -> bool:
+        """Whether to list the graph's topics now: its nodes changed within SETTLE_TIME, or the
+        last listing is TOPIC_LISTING_PERIOD old."""
+        now = time.monotonic()
+        nodes = frozenset(self.get_node_names_and_namespaces())
+        if nodes != self.graph_nodes:
+            self.graph_nodes, self.nodes_changed = nodes, now
+        if now - self.nodes_changed < SETTLE_TIME or now - self.topics_listed >= TOPIC_LISTING_PERIOD:
+            self.topics_listed = now
+            return True
+        return False
+
+    def subscribe_new_topics(self) -> None:
+        """Subscribe raw to every new topic of a type rosbags knows, with QoS matching its publishers."""
         for topic, types in self.get_topic_names_and_types():
             if topic in self.subscribed or topic in self.exclude or topic.startswith("/_") or len(types) != 1:
                 continue

@@ -13,6 +13,7 @@ from graph_helpers import CONFIG
 from rclpy.duration import Duration
 from rclpy.experimental import EventsExecutor
 
+from hhel_bringup import recorder as recorder_module
 from hhel_bringup.isolation import isolated_environment, reserve_domain_id
 from hhel_bringup.recorder import RecorderNode
 from hhel_msgs_py import contract
@@ -228,3 +229,32 @@ def test_the_recorder_registers_a_per_step_topic_when_it_subscribes(context, tmp
     first periods up."""
     with recorder_with_a_clock(context, tmp_path) as (recorder, _, _):
         assert contract.CLOCK in recorder.bag.connections and recorder.bag.count(contract.CLOCK) == 0
+
+
+def test_the_recorder_lists_the_topics_while_the_graph_changes_and_then_every_listing_period(context, tmp_path,
+                                                                                              monkeypatch):
+    """Listing the graph's topics holds the executor ~1 ms: once the graph's nodes have settled
+    the recorder lists them every TOPIC_LISTING_PERIOD, not at every look; a topic that a node
+    already in the graph opens then is still found and recorded."""
+    with recorder_with_a_clock(context, tmp_path) as (recorder, _, executor):
+        looks, listings = [], []  # each look asks for the nodes' names; a listing for the topics
+        nodes, topics = recorder.get_node_names_and_namespaces, recorder.get_topic_names_and_types
+        monkeypatch.setattr(recorder, "get_node_names_and_namespaces", lambda: looks.append(1) or nodes())
+        monkeypatch.setattr(recorder, "get_topic_names_and_types", lambda: listings.append(1) or topics())
+
+        def spin(seconds: float, until=lambda: False) -> None:
+            deadline = time.monotonic() + seconds
+            while time.monotonic() < deadline and not until():
+                executor.spin_once(timeout_sec=0.05)
+
+        spin(recorder_module.SETTLE_TIME + 2 * recorder_module.DISCOVERY_PERIOD)  # the test's two nodes settle
+        looks.clear(), listings.clear()
+        window = 2 * recorder_module.TOPIC_LISTING_PERIOD
+        spin(window)
+        assert len(looks) > len(listings) and len(listings) <= window / recorder_module.TOPIC_LISTING_PERIOD + 1
+        note = recorder.create_publisher(message_class("std_msgs/msg/String"), "/operator/note", 10)
+        spin(30.0, until=lambda: "/operator/note" in recorder.subscribed and note.get_subscription_count() > 0)
+        assert note.get_subscription_count() > 0, "a node's new topic was never subscribed"
+        note.publish(message_class("std_msgs/msg/String")(data="wet rail ahead"))
+        spin(10.0, until=lambda: recorder.bag.count("/operator/note") == 1)
+        assert recorder.bag.count("/operator/note") == 1
