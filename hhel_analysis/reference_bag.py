@@ -18,7 +18,7 @@ from hhel_analysis.bag import BagWriter, RosbagsMessageFactory
 from hhel_core.signals import DEMAND
 from hhel_msgs_py import contract
 from hhel_msgs_py.convert import MessageBuilder, signal_message
-from hhel_plant.health import HealthMonitor
+from hhel_plant.health import DIAGNOSTICS_PERIOD, SKID_MARGIN, HealthMonitor, diagnostics_steps
 from hhel_plant.locomotive import Locomotive, Measurement
 from hhel_plant.outputs import plant_messages
 from hhel_plant.train import Train
@@ -41,7 +41,8 @@ class ReferenceBag:
         self.rate = scenario.control_rate
         self.numbers = contract.locomotives(scenario.locomotive_count)
         axles, kb = scenario.locomotive.axle_count, scenario.creep_barrier
-        self.health = {n: HealthMonitor(axles, kb) for n in self.numbers}
+        period = diagnostics_steps(DIAGNOSTICS_PERIOD, self.rate)
+        self.health = {n: HealthMonitor(axles, kb, SKID_MARGIN, period) for n in self.numbers}
         self.step = 0
         self.log_time_ns = 0
         """t_k of the current step [ns]: every message of the step is logged at it."""

@@ -4,7 +4,8 @@ in fail-safe: the reason names the node or publisher at fault).
 
 A numpy-only core shared by the plant node and the reference runner, so both publish the
 same /diagnostics: `update` is called once per control step with the truth of t_k and returns
-the entries to publish when a level changed or every `period_steps` steps, else None.
+the entries to publish when a level changed or every `period_steps` steps (one
+DIAGNOSTICS_PERIOD of sim time by default), else None.
 
 A late command holds its axle's WARN until the next periodic report: the level does not flip
 with each period's command. Flipping, a graph late every other period published /diagnostics at
@@ -14,6 +15,7 @@ more than a step, so the lateness fed itself.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -26,8 +28,11 @@ from hhel_msgs_py.convert import (
 )
 from hhel_plant.locomotive import Truth
 
-DIAGNOSTICS_PERIOD = 100
-"""Default number of control steps between two /diagnostics without a level change."""
+DIAGNOSTICS_PERIOD = 1.0
+"""Default sim time [s] between two /diagnostics without a level change: diagnostic_updater's
+default period. Every report is a burst for the graph (the plant builds eight statuses, sixteen
+cold-start nodes and the recorder take it): every 100 steps, a real-time run at 500 Hz was late
+in the periods after it more often than in any others (docs/performance.md)."""
 SKID_MARGIN = 0.1
 """Default creep above v_opt [m/s] reported as a skid (ERROR)."""
 
@@ -39,11 +44,20 @@ late (real-time mode), rejected (not finite), ignored (stale, future or repeated
 publisher other than the axle's commanding node), and periods under the fail-safe torque law."""
 
 
+def diagnostics_steps(period: float, control_rate: float) -> int:
+    """The control steps in a diagnostics period of `period` [s] at `control_rate` [Hz] (rounded);
+    ValueError naming the parameter unless that is at least one step."""
+    steps = period * control_rate
+    if not (math.isfinite(steps) and steps >= 0.5):
+        raise ValueError(f"parameter diagnostics_period: must be at least one control period "
+                         f"({1.0 / control_rate:g} s), got {period} s")
+    return round(steps)
+
+
 class HealthMonitor:
     """Levels of every axle from the true creep speed v_s [m/s] against v_opt [m/s] and saturation."""
 
-    def __init__(self, axle_count: int, warn_margin: float, skid_margin: float = SKID_MARGIN,
-                 period_steps: int = DIAGNOSTICS_PERIOD) -> None:
+    def __init__(self, axle_count: int, warn_margin: float, skid_margin: float, period_steps: int) -> None:
         """warn_margin, skid_margin [m/s] above v_opt; period_steps >= 1."""
         if not 0 <= warn_margin < skid_margin:
             raise ValueError(f"need 0 <= warn margin ({warn_margin}) < skid margin ({skid_margin}) [m/s]")

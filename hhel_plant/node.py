@@ -71,7 +71,7 @@ from hhel_msgs_py.graph import group_names
 from hhel_msgs_py.node import LATCHED_QOS
 from hhel_msgs_py.parameters import REALTIME, Entry, Parameter, Section
 from hhel_plant.failsafe import FailSafeSettings, fail_safe_torque
-from hhel_plant.health import DIAGNOSTICS_PERIOD, SKID_MARGIN, HealthMonitor
+from hhel_plant.health import DIAGNOSTICS_PERIOD, SKID_MARGIN, HealthMonitor, diagnostics_steps
 from hhel_plant.outputs import plant_messages
 from hhel_plant.stepping import SteppingNode
 from hhel_spec.build import build_plant
@@ -102,7 +102,7 @@ class PlantNode(SteppingNode):
                       FAULT_POLICIES),
             Parameter("warn_creep_margin", lambda s: s.creep_barrier, "WARN when v_s > v_opt + this [m/s]"),
             Parameter("skid_creep_margin", SKID_MARGIN, "ERROR (skid) when v_s > v_opt + this [m/s]"),
-            Parameter("diagnostics_period", DIAGNOSTICS_PERIOD, "steps between /diagnostics"),
+            Parameter("diagnostics_period", DIAGNOSTICS_PERIOD, "sim time between periodic /diagnostics [s]"),
             Section("locomotive"),
             Section("sensors"),
             Section("fail_safe", FailSafeSettings()),
@@ -127,7 +127,7 @@ class PlantNode(SteppingNode):
         self.fault_policy = values["fault_policy"]
         self.fail_safe_settings = values["fail_safe"]
         self.health = HealthMonitor(count, values["warn_creep_margin"], values["skid_creep_margin"],
-                                    values["diagnostics_period"])
+                                    diagnostics_steps(values["diagnostics_period"], scenario.control_rate))
         self.consist = scenario.consist is not None
         if self.consist and self.locomotive is None:
             raise ValueError(f"scenario {scenario.name} is a consist: each plant runs in namespace /locoN")

@@ -24,7 +24,7 @@ from hhel_msgs_py import contract
 from hhel_msgs_py.cdr import CDR_MESSAGES
 from hhel_msgs_py.convert import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, DIAGNOSTIC_WARN, AxleDiagnostic
 from hhel_msgs_py.node import HhelNode
-from hhel_plant.health import HealthMonitor
+from hhel_plant.health import DIAGNOSTICS_PERIOD, SKID_MARGIN, HealthMonitor, diagnostics_steps
 
 ANALYZERS = CONFIG / "diagnostics_analyzers.yaml"
 LEVELS = {0, 1, 2, 3}
@@ -125,7 +125,7 @@ def test_every_status_falls_under_exactly_one_locomotive_and_axle(statuses):
 def test_a_late_command_holds_its_axle_at_warn_until_the_periodic_report():
     """In real time an axle late every other period would flip OK/WARN at every step, and each
     flip is a /diagnostics message; the late flag holds WARN until the next periodic report."""
-    health = HealthMonitor(axle_count=2, warn_margin=0.05, period_steps=100)
+    health = HealthMonitor(axle_count=2, warn_margin=0.05, skid_margin=SKID_MARGIN, period_steps=100)
     truth = SimpleNamespace(creep_speed=np.zeros(2), optimal_creep_speed=np.ones(2), adhesion=np.zeros(2))
     published = {}
     for step in range(1, 301):
@@ -151,3 +151,12 @@ def test_a_node_follows_its_axles_fail_safe_in_the_serialized_array(faulted):
                    for a in range(1, 9)]
         HhelNode._on_diagnostics(follower, CDR_MESSAGES.diagnostics(step, 1000.0, entries), name)
         assert follower.fail_safe == (3 in axles)
+
+
+def test_the_periodic_report_comes_every_diagnostics_period_of_sim_time_and_a_shorter_one_than_a_step_is_named():
+    """diagnostic_updater's period, 1 s, whatever the control rate: 500 steps at 500 Hz, 1000 at 1 kHz."""
+    assert [diagnostics_steps(DIAGNOSTICS_PERIOD, rate) for rate in (500.0, 1000.0)] == [500, 1000]
+    assert diagnostics_steps(0.002, 500.0) == 1
+    for period in (0.0, 0.0009, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match=r"parameter diagnostics_period: must be at least one control period"):
+            diagnostics_steps(period, 500.0)
