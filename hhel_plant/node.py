@@ -67,12 +67,14 @@ from std_msgs.msg import String
 
 from hhel_core.signals import COMMAND, bogie_count
 from hhel_msgs_py import cdr, contract
+from hhel_msgs_py.convert import AxleDiagnostic
 from hhel_msgs_py.graph import group_names
 from hhel_msgs_py.node import LATCHED_QOS
 from hhel_msgs_py.parameters import REALTIME, Entry, Parameter, Section
 from hhel_plant.failsafe import FailSafeSettings, fail_safe_torque
 from hhel_plant.health import DIAGNOSTICS_PERIOD, SKID_MARGIN, HealthMonitor, diagnostics_steps
-from hhel_plant.outputs import plant_messages
+from hhel_plant.locomotive import Truth
+from hhel_plant.outputs import step_inputs, truth_message
 from hhel_plant.stepping import SteppingNode
 from hhel_spec.build import build_plant
 from hhel_spec.scenario import Scenario
@@ -194,6 +196,8 @@ class PlantNode(SteppingNode):
         long run's memory stays flat)."""
         self.timed_steps = 0
         self.step_started = 0.0
+        self.records: tuple[int, Truth, list[AxleDiagnostic] | None] | None = None
+        """(k, truth, /diagnostics entries or None) of the step published last, until publish_records."""
         self.began: float | None = None
         """perf_counter() [s] at step 0 (None before it)."""
         self.held = np.zeros(count)
@@ -287,17 +291,29 @@ class PlantNode(SteppingNode):
             self.try_advance()
 
     def publish_step(self) -> None:
-        """Everything the plant publishes at t_k."""
+        """The inputs of step k (t_k): the clock and the measurements; its records wait (publish_records)."""
         self.step_started = time.perf_counter()
         k, plant = self.step_index, self.plant
         truth = plant.truth()
         measurement = plant.measure()
         self.measured_creep = (measurement.motor_speed * plant.parameters.speed_per_motor_speed
                                - measurement.vehicle_speed)
-        for topic, message in plant_messages(self.messages, k, self.rate, plant, measurement, truth,
-                                             demand=self.publishes_demand, clock=not self.consist):
+        for topic, message in step_inputs(self.messages, k, self.rate, plant, measurement,
+                                          demand=self.publishes_demand, clock=not self.consist):
             self.publish(self.publishers_by_topic[topic], message)
-        entries = self.health.update(k, truth)
+        self.records = (k, truth, self.health.update(k, truth))
+
+    def publish_records(self) -> None:
+        """The records of the step published last, once: its truth and, when due, /diagnostics.
+        They go out when the step's commands are in (at its tick in real time if they are not),
+        not with its inputs: no axle's node reads them, and ahead of the answers they took the
+        executor's thread from the axles (a periodic report: the plant's build and the deliveries
+        to sixteen cold-start nodes and the recorder, a late period in real time after most)."""
+        if self.records is None:
+            return
+        (k, truth, entries), self.records = self.records, None
+        truth_bytes = truth_message(self.messages, k, self.rate, self.plant, truth)
+        self.publish(self.publishers_by_topic[contract.TRUTH], truth_bytes)
         if entries is not None:
             self.publish(self.diagnostics, self.messages.diagnostics(k, self.rate, entries, self.locomotive))
 
@@ -355,6 +371,7 @@ class PlantNode(SteppingNode):
             self.commands[axle] = torque
         if self.realtime and self.awaited() <= set(self.commands):
             self.record_step_time()
+            self.publish_records()
         self.try_advance()
 
     def on_sand_command(self, message: bytes) -> None:
@@ -425,6 +442,7 @@ class PlantNode(SteppingNode):
         """Apply this step's commands over one period (the fail-safe law for axles in fail-safe
         and rejected commands), hand recovered axles back and publish the next step (or finish)."""
         self.last_progress = time.monotonic()
+        self.publish_records()
         if self.step_index == self.scenario.step_count:
             self.finish()
             return
@@ -456,6 +474,11 @@ class PlantNode(SteppingNode):
         else:
             self.publish_step()
 
+    def fail(self, reason: str, cause: str = "error") -> None:
+        """SteppingNode.fail, the current step's records published first."""
+        self.publish_records()
+        super().fail(reason, cause)
+
     # faults -------------------------------------------------------------------------------
     def fault(self, axle: int, reason: str) -> None:
         """Axle `axle` lost its controller: fail-safe torque law (or, with policy stop, end the run).
@@ -469,6 +492,7 @@ class PlantNode(SteppingNode):
                 self.health.faults[axle] = f"{contract.FAIL_SAFE}: {reason}"
             return
         if self.fault_policy == "stop":
+            self.publish_records()  # the step's own report first: this one supersedes it
             entries = self.health.entries(self.plant.truth(), {axle: reason})
             message = self.messages.diagnostics(self.step_index, self.rate, entries, self.locomotive)
             self.publish(self.diagnostics, message)

@@ -258,3 +258,28 @@ def test_the_recorder_lists_the_topics_while_the_graph_changes_and_then_every_li
         note.publish(message_class("std_msgs/msg/String")(data="wet rail ahead"))
         spin(10.0, until=lambda: recorder.bag.count("/operator/note") == 1)
         assert recorder.bag.count("/operator/note") == 1
+
+
+def test_the_plant_publishes_a_steps_truth_and_report_after_its_inputs_once_the_step_is_answered(context,
+                                                                                                  monkeypatch):
+    """No axle's node reads /locomotive/truth or /diagnostics: step k's go out when its commands
+    are in (advance, or the last command in real time), each once, not ahead of the answers."""
+    plant = PlantNode(["--ros-args"], context)
+    try:
+        published = []
+        monkeypatch.setattr(plant, "publish", lambda publisher, data: published.append(
+            (publisher.topic_name, contract.step_of_cdr(data, plant.rate))))
+        plant.publish_step()
+        inputs = [topic for topic, _ in published]
+        assert contract.TRUTH not in inputs and contract.DIAGNOSTICS not in inputs
+        assert inputs[0] == contract.CLOCK and contract.axle_topic(8, contract.MOTOR_STATE) in inputs
+        published.clear()
+        plant.advance()  # the step's commands are in (none here: the held torque)
+        records = [(contract.TRUTH, 0), (contract.DIAGNOSTICS, 0)]  # the report of step 0 is periodic
+        assert published == records + [(topic, 1) for topic in inputs]
+        published.clear()
+        plant.publish_records()
+        plant.publish_records()
+        assert published == [(contract.TRUTH, 1)]  # step 1's, once; no report due
+    finally:
+        plant.destroy_node()
