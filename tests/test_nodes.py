@@ -233,25 +233,30 @@ def test_the_recorder_registers_a_per_step_topic_when_it_subscribes(context, tmp
 
 def test_the_recorder_lists_the_topics_while_the_graph_changes_and_then_every_listing_period(context, tmp_path,
                                                                                               monkeypatch):
-    """Listing the graph's topics holds the executor ~1 ms: once the graph's nodes have settled
-    the recorder lists them every TOPIC_LISTING_PERIOD, not at every look; a topic that a node
-    already in the graph opens then is still found and recorded."""
+    """Listing the graph's topics holds the executor ~1 ms: at a look more than SETTLE_TIME after
+    the graph's nodes last changed the recorder lists them only every TOPIC_LISTING_PERIOD; a
+    topic that a node already in the graph opens then is still found and recorded."""
+    settle, period = recorder_module.SETTLE_TIME, recorder_module.TOPIC_LISTING_PERIOD
     with recorder_with_a_clock(context, tmp_path) as (recorder, _, executor):
-        looks, listings = [], []  # each look asks for the nodes' names; a listing for the topics
-        nodes, topics = recorder.get_node_names_and_namespaces, recorder.get_topic_names_and_types
-        monkeypatch.setattr(recorder, "get_node_names_and_namespaces", lambda: looks.append(1) or nodes())
-        monkeypatch.setattr(recorder, "get_topic_names_and_types", lambda: listings.append(1) or topics())
+        settled = []  # (last listing, listed now) at each look SETTLE_TIME or more after the nodes changed
+        due = recorder.topics_due
 
-        def spin(seconds: float, until=lambda: False) -> None:
+        def watched() -> bool:
+            listed = due()
+            if time.monotonic() - recorder.nodes_changed >= settle:
+                settled.append((recorder.topics_listed, listed))
+            return listed
+        monkeypatch.setattr(recorder, "topics_due", watched)
+
+        def spin(seconds: float, until) -> None:
             deadline = time.monotonic() + seconds
             while time.monotonic() < deadline and not until():
                 executor.spin_once(timeout_sec=0.05)
 
-        spin(recorder_module.SETTLE_TIME + 2 * recorder_module.DISCOVERY_PERIOD)  # the test's two nodes settle
-        looks.clear(), listings.clear()
-        window = 2 * recorder_module.TOPIC_LISTING_PERIOD
-        spin(window)
-        assert len(looks) > len(listings) and len(listings) <= window / recorder_module.TOPIC_LISTING_PERIOD + 1
+        spin(60.0, until=lambda: len(settled) >= 3 * period / recorder_module.DISCOVERY_PERIOD)
+        listings = [at for at, listed in settled if listed]
+        assert len(listings) < len(settled), "the recorder listed the topics at every look"
+        assert all(later - earlier >= period for earlier, later in zip(listings, listings[1:])), listings
         note = recorder.create_publisher(message_class("std_msgs/msg/String"), "/operator/note", 10)
         spin(30.0, until=lambda: "/operator/note" in recorder.subscribed and note.get_subscription_count() > 0)
         assert note.get_subscription_count() > 0, "a node's new topic was never subscribed"
