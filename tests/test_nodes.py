@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import time
+from collections.abc import Callable
 
 import pytest
 import rclpy
@@ -184,6 +185,13 @@ def test_the_demand_is_published_and_read_only_with_a_demand_schedule(context, s
         plant.destroy_node()
 
 
+def spin_until(executor, done: Callable[[], bool], seconds: float) -> None:
+    """Spin `executor` until `done()` or `seconds` of wall time have passed."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline and not done():
+        executor.spin_once(timeout_sec=0.05)
+
+
 @contextlib.contextmanager
 def recorder_with_a_clock(context, tmp_path):
     """A recorder (its bag in tmp_path) on its own executor, and a /clock publisher of another
@@ -196,10 +204,8 @@ def recorder_with_a_clock(context, tmp_path):
     executor = EventsExecutor(context=context)
     executor.add_node(recorder)
     try:
-        deadline = time.monotonic() + 30.0
-        while (recorder.matched_publishers(contract.CLOCK) == 0 or clock.get_subscription_count() == 0) \
-                and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+        spin_until(executor, lambda: recorder.matched_publishers(contract.CLOCK) > 0
+                   and clock.get_subscription_count() > 0, 30.0)
         yield recorder, clock, executor
     finally:
         recorder.close_bag()
@@ -217,9 +223,7 @@ def test_a_recorder_far_behind_the_graph_loses_no_step(context, tmp_path):
         for step in range(steps):  # the recorder's executor takes none meanwhile
             clock.publish(CDR_MESSAGES.clock(step, rate))
         assert clock.wait_for_all_acked(Duration(seconds=10.0))
-        deadline = time.monotonic() + 30.0
-        while recorder.bag.count(contract.CLOCK) < steps and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+        spin_until(executor, lambda: recorder.bag.count(contract.CLOCK) >= steps, 30.0)
         assert recorder.bag.count(contract.CLOCK) == steps
 
 
@@ -247,21 +251,16 @@ def test_the_recorder_lists_the_topics_while_the_graph_changes_and_then_every_li
                 settled.append((recorder.topics_listed, listed))
             return listed
         monkeypatch.setattr(recorder, "topics_due", watched)
-
-        def spin(seconds: float, until) -> None:
-            deadline = time.monotonic() + seconds
-            while time.monotonic() < deadline and not until():
-                executor.spin_once(timeout_sec=0.05)
-
-        spin(60.0, until=lambda: len(settled) >= 3 * period / recorder_module.DISCOVERY_PERIOD)
+        spin_until(executor, lambda: len(settled) >= 3 * period / recorder_module.DISCOVERY_PERIOD, 60.0)
         listings = [at for at, listed in settled if listed]
         assert len(listings) < len(settled), "the recorder listed the topics at every look"
         assert all(later - earlier >= period for earlier, later in zip(listings, listings[1:])), listings
         note = recorder.create_publisher(message_class("std_msgs/msg/String"), "/operator/note", 10)
-        spin(30.0, until=lambda: "/operator/note" in recorder.subscribed and note.get_subscription_count() > 0)
+        spin_until(executor, lambda: "/operator/note" in recorder.subscribed and note.get_subscription_count() > 0,
+                   30.0)
         assert note.get_subscription_count() > 0, "a node's new topic was never subscribed"
         note.publish(message_class("std_msgs/msg/String")(data="wet rail ahead"))
-        spin(10.0, until=lambda: recorder.bag.count("/operator/note") == 1)
+        spin_until(executor, lambda: recorder.bag.count("/operator/note") == 1, 10.0)
         assert recorder.bag.count("/operator/note") == 1
 
 
