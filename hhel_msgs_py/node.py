@@ -498,7 +498,8 @@ class HhelNode(Node):
         return (contract.axle_of_namespace(namespace),)
 
     def on_shutdown(self, executor) -> None:
-        """Called in the node's own process when it stops, before the report (default: nothing)."""
+        """Called when the node stops, in a process of its own or composed, before its report
+        (default: nothing)."""
 
     def report(self, log: bool = True, wait: bool = True) -> bool:
         """At shutdown: (if `wait`, and the run took step 0) let every subscriber acknowledge what

@@ -317,6 +317,11 @@ class PlantNode(SteppingNode):
         if entries is not None:
             self.publish(self.diagnostics, self.messages.diagnostics(k, self.rate, entries, self.locomotive))
 
+    def on_shutdown(self, executor) -> None:
+        """Stopped mid-run (SIGINT, SIGTERM, the orchestrator's stop): the last step's records go
+        out before the report, so the bag has the truth of every step whose inputs it has."""
+        self.publish_records()
+
     # commands -----------------------------------------------------------------------------
     def trust_verdict(self, axle: int) -> str | None:
         """Why the commands on /axleN/torque_cmd cannot be trusted now (a publisher other than the

@@ -153,11 +153,13 @@ def test_running_graph_is_inspectable_and_ctrl_c_leaves_nothing(tmp_path):
 
 def assert_bag_complete(bag, outcome: str) -> None:
     """The bag was closed properly: every message the metadata counts is readable, every
-    reported publication is in it, and the outcome says why the run ended."""
+    reported publication is in it, every step whose inputs it has has its truth, and the outcome
+    says why the run ended."""
     summary = bag_summary(bag)
     messages = read_messages(bag)
     assert {topic: len(found) for topic, found in messages.items()} == {t: s.count for t, s in summary.topics.items()}
     assert summary.published() and all(summary.topics[t].count == n for t, n in summary.published().items())
+    assert summary.topics[contract.TRUTH].count == summary.topics[contract.CLOCK].count
     assert summary.info["hhel.outcome"].startswith(outcome), summary.info["hhel.outcome"]
 
 
