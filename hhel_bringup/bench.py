@@ -6,31 +6,31 @@ Runs the scenario (default: the paper's, 15 s, 8 axles, 1 kHz) once per configur
 its own `python -m hhel_bringup --no-analysis` process, and prints per configuration: wall time
 of the whole command, real-time factor (simulated s / wall s), CPU seconds (every process of the
 run), peak RSS (all its processes together, sampled every 50 ms, the processes found every
-second), steps per second of the lock-step and its mean cycle (the plant's lockstep_wall over
-its steps: from publishing step k to publishing k + 1, the plant's integration included) and
-wall time per step p50 / p99 (from publishing step k to its last command). Configurations:
-reference, composed, processes and containers (the default grouping, hhel_bringup.graph), each
-with and without the recorder. Per graph configuration the cross-process hops of a step
-(hhel_bringup.hops: deliveries to readers in another process, sends to other processes, hops one
-after the other on the lock-step's path) and the time it costs beyond composed's per delivery
-(its mean cycle minus composed's, with the same recording, over its deliveries: a net figure, in
-which a second core's work counts against it). Then the floor (hhel_bringup.floor: the same
-topics, hops and message sizes, no algorithm), in the composed layout and, when a containers
-configuration ran, in the containers' grouping (the same processes, so the same cross-process
-hops), each graph configuration's mean cycle over its floor's and the fastest a cycle with the
-recorder can be: composed, the floor's with the recorder plus the reference's step (the messages
-and the computation, one after the other on one thread); containers, the containers' floor with
-the recorder plus half the reference's step (its computation shared perfectly by the two
-processes, which no grouping does: the plant's part of it is on one); then the real-time mode
-(--realtime) of the three graph modes at 1 kHz and 500 Hz: the share of commands that missed
-their period, how often the plant itself was late, the answer time per step and the machine's
-load average when the run began (the others' load counts in real time), beside the real-time
-floor (the floor's graph with its plant on the wall clock, with and without the recording
-subscriber) at the same rates; and what the analysis of a recorded run's bag costs
-(hhel_analysis.timing: reading, record, metrics, wall and CPU seconds; the composed + recorder
-run's bag when it ran); and the batch runner of campaigns (hhel_spec.batch.measure_batch:
---batch-runs copies of the scenario, each with its own sensor seed, stepped together, per
-stack), as aggregate real-time factor.
+second, a PID reused in between not counted), steps per second of the lock-step and its mean
+cycle (the plant's lockstep_wall over its steps: from publishing step k to publishing k + 1, the
+plant's integration included) and wall time per step p50 / p99 (from publishing step k to its
+last command). Configurations: reference, composed, processes and containers (the default
+grouping, hhel_bringup.graph), each with and without the recorder. Per graph configuration the
+cross-process hops of a step (hhel_bringup.hops: deliveries to readers in another process, sends
+to other processes, hops one after the other on the lock-step's path) and the time it costs
+beyond composed's per delivery (its mean cycle minus composed's, with the same recording, over
+its deliveries: a net figure, in which a second core's work counts against it). Then the floor
+(hhel_bringup.floor: the same topics, hops and message sizes, no algorithm), in the composed
+layout and, when a containers configuration ran, in the containers' grouping (the same
+processes, so the same cross-process hops), each graph configuration's mean cycle over its
+floor's and the fastest a cycle with the recorder can be: composed, the floor's with the
+recorder plus the reference's step (the messages and the computation, one after the other on one
+thread); containers, the containers' floor with the recorder plus half the reference's step (its
+computation shared perfectly by the two processes, which no grouping does: the plant's part of
+it is on one); then the real-time mode (--realtime) of the three graph modes at 1 kHz and 500
+Hz: the share of commands that missed their period, how often the plant itself was late, the
+answer time per step and the machine's load average when the run began (the others' load counts
+in real time), beside the real-time floor (the floor's graph with its plant on the wall clock,
+with and without the recording subscriber) at the same rates; and what the analysis of a
+recorded run's bag costs (hhel_analysis.timing: reading, record, metrics, wall and CPU seconds;
+the composed + recorder run's bag when it ran); and the batch runner of campaigns
+(hhel_spec.batch.measure_batch: --batch-runs copies of the scenario, each with its own sensor
+seed, stepped together, per stack), as aggregate real-time factor.
 --scaling adds the cost per simulated second against the number of axles (1, 2, 4, 8, 16) and
 the control rate (250 Hz ... 4 kHz), composed and reference, on short runs; --foxglove the live
 view's cost (hhel_bringup.foxglove_client.foxglove_overhead: composed, without and with
@@ -94,32 +94,46 @@ TREE_SCAN_PERIOD = 1.0
 the benchmark about 4 % of a core, taken from the run it measures (docs/performance.md)."""
 
 
-def descendants(root: int) -> set[int]:
-    """Process `root` and all its descendants, now: one scan of all of /proc (about 2 ms of CPU
-    with 70 processes on this machine)."""
+def descendants(root: int) -> dict[int, int]:
+    """Process `root` and all its descendants, now, each with its start time [clock ticks since
+    boot]: one scan of all of /proc (about 2 ms of CPU with 70 processes on this machine)."""
     children: dict[int, list[int]] = {}
+    started: dict[int, int] = {}
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
             continue
         try:
-            parent = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            parent, start = process_stat(int(entry.name))
         except (OSError, IndexError, ValueError):
             continue
         children.setdefault(parent, []).append(int(entry.name))
-    found, stack = set(), [root]
+        started[int(entry.name)] = start
+    found, stack = {}, [root]
     while stack:
         pid = stack.pop()
-        found.add(pid)
+        if pid in started:
+            found[pid] = started[pid]
         stack.extend(children.get(pid, []))
     return found
 
 
-def resident_memory(pids: set[int]) -> int:
-    """Resident memory [bytes] of the processes `pids` together, now (0 for one that has exited)."""
+def process_stat(pid: int) -> tuple[int, int]:
+    """(parent PID, start time [clock ticks since boot]) of process `pid`, from /proc/PID/stat
+    (OSError if it has exited)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()  # fields 3, 4, ... of proc(5)
+    return int(fields[1]), int(fields[19])
+
+
+def resident_memory(processes: dict[int, int]) -> int:
+    """Resident memory [bytes] of `processes` (PID -> start time, as descendants gives them)
+    together, now: 0 for one that has exited, and for a PID now another process's (reused
+    between two scans of the tree)."""
     total = 0
-    for pid in pids:
+    for pid, start in processes.items():
         try:
-            total += int(Path(f"/proc/{pid}/statm").read_text().split()[1]) * PAGE
+            resident = int(Path(f"/proc/{pid}/statm").read_text().split()[1]) * PAGE
+            if process_stat(pid)[1] == start:  # after statm: a PID reused in between is not counted
+                total += resident
         except (OSError, IndexError, ValueError):
             continue
     return total
@@ -171,7 +185,7 @@ def measure_run(scenario: Path, mode: str, recorded: bool, out: Path, realtime: 
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    peak, tree, scanned = 0, {process.pid}, -TREE_SCAN_PERIOD
+    peak, tree, scanned = 0, {}, -TREE_SCAN_PERIOD
     while process.poll() is None:
         if time.perf_counter() - scanned >= TREE_SCAN_PERIOD:
             tree, scanned = descendants(process.pid), time.perf_counter()

@@ -4,6 +4,7 @@ late commands as a converter would and reports them. No timing is asserted."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -12,6 +13,7 @@ import pytest
 from graph_helpers import shortened_paper, shortened_scenario
 
 from hhel_analysis.bag_reader import read_messages
+from hhel_bringup import bench
 from hhel_msgs_py import contract
 from hhel_plant.health import COUNTERS
 
@@ -111,3 +113,17 @@ def test_realtime_mode_holds_a_late_command_and_reports_it(tmp_path):
     explained = counts["late_commands"] + counts["saturated_periods"] + counts["fail_safe_periods"]
     assert len([k for k in held if k < last_step]) <= explained
     assert np.all(np.isfinite(applied))
+
+
+def test_the_memory_sampler_counts_the_run_s_processes_and_not_a_reused_pid():
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        tree = bench.descendants(os.getpid())
+        assert {os.getpid(), child.pid} <= set(tree)
+        alone = {child.pid: tree[child.pid]}
+        assert bench.resident_memory(alone) > 0
+        assert bench.resident_memory({child.pid: tree[child.pid] + 1}) == 0  # the PID, started at another time
+    finally:
+        child.kill()
+        child.wait()
+    assert bench.resident_memory(alone) == 0
