@@ -664,10 +664,10 @@ def stop_composed(executor, nodes: list) -> None:
     """Every node of this process stops (`on_shutdown`, as in a process of its own) and reports
     what it published; a recorder among them waits for the reports of every node of the graph
     (drain_timeout at most) and closes its bag (the node processes do so when they get SIGINT).
-    The nodes first let every subscriber acknowledge what
-    they published, all within one REPORT_ACK_TIMEOUT, a recorder here or not: the process's exit
-    would take the messages still being repaired with it, among them the plant's last /hhel/status
-    and /hhel/timing, which the orchestrator's monitor (another process in containers mode) reads."""
+    The nodes first let every subscriber acknowledge what they published, all within one
+    REPORT_ACK_TIMEOUT, a recorder here or not: the process's exit would take the messages still
+    being repaired with it, among them the plant's last /hhel/status and /hhel/timing, which the
+    orchestrator's monitor (another process in containers mode) reads."""
     recorders = [node for node in nodes if isinstance(node, RecorderNode)]
     others = [node for node in nodes if not isinstance(node, RecorderNode)]
     for node in others:
