@@ -121,7 +121,10 @@ def test_killed_node_fail_safe_then_respawned_without_skid(respawned, axle):
     node, output = RESPAWNED[axle]
     fault = respawned.faults[axle]
     assert f"/axle{axle}/{node} exited with code -9" in fault["reason"]
-    assert fault["resumed_step"] is not None and fault["resumed_step"] > fault["step"] >= KILL_AT * 1000 - 50
+    log = respawned.folder / "logs" / f"axle{axle}_{node}.log"  # both lives of the node
+    why = (f"the orchestrator printed:\n{respawned.stdout[-3000:]}\n{log}:\n"
+           + (log.read_text()[-3000:] if log.exists() else "(no log)"))
+    assert fault["resumed_step"] is not None and fault["resumed_step"] > fault["step"] >= KILL_AT * 1000 - 50, why
     assert "faults: axle 2 fail-safe" in respawned.stdout  # one line, the faults in the order of the axles
     assert f"axle {axle} fail-safe from step {fault['step']}: " in respawned.stdout
     bag = respawned.folder / "bag"
